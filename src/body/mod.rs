@@ -1,0 +1,2 @@
+//! Avatars: the body the cloth collides with, and our own parametric default mannequin.
+pub mod shapes;

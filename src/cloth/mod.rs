@@ -1,0 +1,132 @@
+//! Mass-spring cloth (paper §1): tension-only stretch springs on mesh edges, compression-only
+//! bend springs across shared edges, zero-rest-length seam springs, symplectic Euler (Eq. 1)
+//! with the step chosen from the explicit stability bound.
+
+pub mod sheet;
+pub mod springs;
+pub mod step;
+
+pub use springs::{build_springs, Spring};
+pub use step::{stable_step, StepPlan};
+
+use glam::Vec3;
+
+/// Cloth state and topology. Positions in metres, velocities in metres per second, masses in kg.
+#[derive(Debug, Clone, Default)]
+pub struct Cloth {
+    /// Current particle positions P.
+    pub pos: Vec<Vec3>,
+    /// Positions before the last integration step (P'), for continuous collision.
+    pub prev: Vec<Vec3>,
+    /// Particle velocities.
+    pub vel: Vec<Vec3>,
+    /// Particle masses (kg), from the fabric density and the triangle areas around each vertex.
+    pub mass: Vec<f32>,
+    /// Pinned particles do not move.
+    pub pinned: Vec<bool>,
+    /// Set for particles that collided during the last frame.
+    pub in_contact: Vec<bool>,
+    /// Triangles (indices into `pos`), oriented so their normal is the fabric's right side.
+    pub triangles: Vec<[u32; 3]>,
+    /// Per-vertex 2D fabric coordinates (metres in the flat pattern), for export; may be empty.
+    pub uvs: Vec<[f32; 2]>,
+    /// Stretch springs: every mesh edge, acting only in tension.
+    pub stretch: Vec<Spring>,
+    /// Bend springs: opposite vertices across each shared edge, acting only in compression.
+    pub bend: Vec<Spring>,
+    /// Seam pairs pulled together by zero-rest-length springs with a clamped force.
+    pub seams: Vec<[u32; 2]>,
+    /// Scratch force accumulator (newtons), kept to avoid a per-step allocation.
+    pub(crate) force: Vec<Vec3>,
+}
+
+impl Cloth {
+    /// Builds cloth from a triangle mesh at rest: rest lengths are the current distances,
+    /// masses come from `density_kg_per_m2` (one third of each triangle's mass per corner).
+    pub fn from_mesh(positions: Vec<Vec3>, triangles: Vec<[u32; 3]>, density_kg_per_m2: f32) -> Cloth {
+        let n = positions.len();
+        let mut mass = vec![0.0f32; n];
+        for t in &triangles {
+            let [a, b, c] = t.map(|i| positions[i as usize]);
+            let m = 0.5 * (b - a).cross(c - a).length() * density_kg_per_m2 / 3.0;
+            for &i in t {
+                mass[i as usize] += m;
+            }
+        }
+        // isolated or degenerate vertices still need a finite mass
+        let floor = mass.iter().cloned().fold(0.0f32, f32::max).max(1e-9) * 1e-3;
+        for m in &mut mass {
+            *m = m.max(floor);
+        }
+        let (stretch, bend) = build_springs(&positions, &triangles);
+        Cloth {
+            prev: positions.clone(),
+            vel: vec![Vec3::ZERO; n],
+            pinned: vec![false; n],
+            in_contact: vec![false; n],
+            force: vec![Vec3::ZERO; n],
+            mass,
+            pos: positions,
+            triangles,
+            uvs: Vec::new(),
+            stretch,
+            bend,
+            seams: Vec::new(),
+        }
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// True when the cloth has no particles.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Total kinetic energy, joules.
+    pub fn kinetic_energy(&self) -> f64 {
+        self.vel
+            .iter()
+            .zip(&self.mass)
+            .map(|(v, m)| 0.5 * *m as f64 * v.length_squared() as f64)
+            .sum()
+    }
+
+    /// Largest particle speed, metres per second.
+    pub fn max_speed(&self) -> f32 {
+        self.vel.iter().map(|v| v.length()).fold(0.0, f32::max)
+    }
+
+    /// True when any position or velocity is NaN or infinite.
+    pub fn has_nan(&self) -> bool {
+        self.pos.iter().chain(&self.vel).any(|v| !v.is_finite())
+    }
+
+    /// Largest distance between the two particles of a seam pair, metres (0 with no seams).
+    pub fn max_seam_gap_m(&self) -> f32 {
+        self.seams
+            .iter()
+            .map(|&[a, b]| self.pos[a as usize].distance(self.pos[b as usize]))
+            .fold(0.0, f32::max)
+    }
+
+    /// Bounding box of the particles.
+    pub fn aabb(&self) -> crate::mesh::Aabb {
+        crate::mesh::Aabb::from_points(&self.pos)
+    }
+
+    /// Smooth vertex normals of the current shape (for rendering and export).
+    pub fn normals(&self) -> Vec<Vec3> {
+        let mut acc = vec![Vec3::ZERO; self.pos.len()];
+        for t in &self.triangles {
+            let [a, b, c] = t.map(|i| self.pos[i as usize]);
+            let n = (b - a).cross(c - a);
+            for &i in t {
+                acc[i as usize] += n;
+            }
+        }
+        acc.into_iter().map(|n| n.normalize_or(Vec3::Y)).collect()
+    }
+}

@@ -1,0 +1,440 @@
+//! Detection (Eq. 4) and the paper's continuous detection: a modified DDA walk of the
+//! image-space segments P'→P on the front and back maps (§2.4).
+//!
+//! Decisions where the paper is silent (documented in ARCHITECTURE.md as well):
+//! - **Inside on one side** means the pixel is covered and the particle's depth is at or
+//!   behind the surface (`z >= dm`); an empty pixel is always outside. The particle is inside
+//!   the body when it is inside on both sides (Eq. 4).
+//! - **The walk** visits every pixel the 2D segment crosses (Amanatides–Woo traversal, the
+//!   "modified" DDA: no pixel skipped, unlike a one-pixel-per-major-step line rasteriser). In
+//!   each pixel the map depth is constant and the segment depth linear, so the crossing is found
+//!   exactly inside the pixel; a jump of the map at a pixel border is a crossing at the border.
+//!   The segment is first clipped to the map window, so work is bounded by `2 · mapsize` pixels.
+//! - **Candidate choice**: the paper takes the candidate closest to P'. A candidate on one side
+//!   where the particle is still outside on the other side (it is beside the body, not in it)
+//!   cannot be where it entered; we take the smallest-t candidate at which the particle is
+//!   inside on both sides, and fall back to the paper's rule when none qualifies.
+//! - **Sub-pixel segment**: handled by the same walk (a single pixel, exact depth crossing).
+//! - **P' already inside** (or no crossing found, e.g. both ends inside): the particle is pushed
+//!   to the nearest surface along ±z (the side with the smaller depth penetration), with that
+//!   map's normal. Such contacts are counted as `degenerate`.
+//! - **Grazing silhouettes**: a crossing at a silhouette border takes the normal of the covered
+//!   pixel it enters; a pixel without a normal falls back to the direction opposite the motion.
+//! - The contact point is backed off towards P' by [`BACKOFF_M`] so that it tests outside next
+//!   step instead of exactly on the surface.
+
+use super::frame::{BodyFrame, Side};
+use super::maps::{BodyMaps, FAR};
+use crate::params::CollisionMode;
+use glam::{Vec2, Vec3};
+
+/// Distance (metres) a contact point is moved back along the segment towards P'.
+pub const BACKOFF_M: f32 = 1e-5;
+
+/// How a contact was found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ContactKind {
+    /// A crossing on the P'→P segment (the paper's continuous detection).
+    Swept,
+    /// Vassilev's non-continuous response: back to P'.
+    Previous,
+    /// No usable crossing (P' already inside): pushed to the nearest surface along ±z.
+    NearestZ,
+}
+
+/// Where and how a particle touches the body.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Contact {
+    /// Contact point `C_p`, world metres (where the particle is put).
+    pub point: Vec3,
+    /// Unit contact normal from the normal map (world space, pointing out of the body).
+    pub normal: Vec3,
+    /// Which map gave the contact.
+    pub side: Side,
+    /// Segment parameter of the contact, 0 at P', 1 at P.
+    pub t: f32,
+    /// How it was found.
+    pub kind: ContactKind,
+}
+
+/// The outcome of testing one particle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Detection {
+    /// Not inside the body: nothing to do.
+    Outside,
+    /// Inside: resolve with this contact.
+    Inside(Contact),
+}
+
+/// Inside test on one side for a point already in that side's image space.
+#[inline]
+fn inside_side(maps: &BodyMaps, side: Side, i: Vec3) -> bool {
+    let d = maps.depth_at(side, i.x.floor() as i32, i.y.floor() as i32);
+    d < FAR && i.z >= d
+}
+
+/// Eq. (4): is world point `p` inside the ε-offset body as the two maps see it?
+#[inline]
+pub fn is_inside(maps: &BodyMaps, p: Vec3) -> bool {
+    let f = &maps.frame;
+    if !f.aabb().contains(p) {
+        return false;
+    }
+    inside_side(maps, Side::Front, f.to_side_image(p, Side::Front, maps.size))
+        && inside_side(maps, Side::Back, f.to_side_image(p, Side::Back, maps.size))
+}
+
+/// Depth penetration (normalised) of image point `i` on `side`, or None when outside there.
+#[inline]
+fn penetration(maps: &BodyMaps, side: Side, i: Vec3) -> Option<(f32, f32)> {
+    let d = maps.depth_at(side, i.x.floor() as i32, i.y.floor() as i32);
+    (d < FAR && i.z >= d).then_some((i.z - d, d))
+}
+
+/// Upper bound on recorded crossings per side (more are ignored; the first ones matter).
+const MAX_CANDIDATES: usize = 8;
+
+/// A crossing found by the walk: segment parameter and the pixel entered.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Candidate {
+    t: f32,
+    px: i32,
+    py: i32,
+}
+
+/// Clips the 2D segment `a + t (b - a)`, t ∈ [0, 1], to the square [0, n]²; returns [t0, t1].
+fn clip_to_window(a: Vec2, b: Vec2, n: f32) -> Option<(f32, f32)> {
+    let d = b - a;
+    let (mut t0, mut t1) = (0.0f32, 1.0f32);
+    for (p, q) in [(-d.x, a.x), (d.x, n - a.x), (-d.y, a.y), (d.y, n - a.y)] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+        }
+    }
+    (t0 <= t1).then_some((t0, t1))
+}
+
+/// Walks the image-space segment `a → b` on one side's depth map and records every
+/// outside→inside crossing (the modified DDA of §2.4). Returns the number recorded.
+fn walk_side(
+    maps: &BodyMaps,
+    side: Side,
+    a: Vec3,
+    b: Vec3,
+    out: &mut [Candidate; MAX_CANDIDATES],
+) -> usize {
+    let n = maps.size as f32;
+    let (a2, b2) = (a.truncate(), b.truncate());
+    let Some((t0, t1)) = clip_to_window(a2, b2, n) else {
+        return 0;
+    };
+    let d = b2 - a2;
+    let z_at = |t: f32| a.z + (b.z - a.z) * t;
+    // state at the start of the walk
+    let mut prev_inside = t0 == 0.0 && inside_side(maps, side, a);
+    let start = a2 + d * t0;
+    let mut ix = (start.x.floor() as i32).min(maps.size as i32 - 1);
+    let mut iy = (start.y.floor() as i32).min(maps.size as i32 - 1);
+    let step_x = if d.x > 0.0 { 1 } else { -1 };
+    let step_y = if d.y > 0.0 { 1 } else { -1 };
+    let inv = |v: f32| if v != 0.0 { 1.0 / v.abs() } else { f32::INFINITY };
+    let (tdx, tdy) = (inv(d.x), inv(d.y));
+    let next_border = |i: i32, step: i32, a: f32, dv: f32| {
+        if dv == 0.0 {
+            f32::INFINITY
+        } else {
+            let border = if step > 0 { (i + 1) as f32 } else { i as f32 };
+            (border - a) / dv
+        }
+    };
+    let mut tmx = next_border(ix, step_x, a2.x, d.x);
+    let mut tmy = next_border(iy, step_y, a2.y, d.y);
+    let mut t_enter = t0;
+    let mut count = 0;
+    // every cell of a clipped segment: at most |dx| + |dy| + 2 of them
+    let max_cells = (d.x.abs() + d.y.abs()) as usize + 4;
+    for _ in 0..max_cells {
+        let t_exit = tmx.min(tmy).min(t1);
+        let depth = maps.depth_at(side, ix, iy);
+        if depth < FAR {
+            let f0 = z_at(t_enter) - depth;
+            let f1 = z_at(t_exit) - depth;
+            let crossing = if !prev_inside && f0 >= 0.0 {
+                Some(t_enter)
+            } else if f0 < 0.0 && f1 >= 0.0 {
+                Some(t_enter + (-f0 / (f1 - f0)) * (t_exit - t_enter))
+            } else {
+                None
+            };
+            if let Some(t) = crossing {
+                if count < MAX_CANDIDATES {
+                    out[count] = Candidate { t, px: ix, py: iy };
+                    count += 1;
+                }
+            }
+            prev_inside = f1 >= 0.0;
+        } else {
+            prev_inside = false;
+        }
+        if t_exit >= t1 {
+            break;
+        }
+        if tmx < tmy {
+            ix += step_x;
+            tmx += tdx;
+        } else {
+            iy += step_y;
+            tmy += tdy;
+        }
+        t_enter = t_exit;
+    }
+    count
+}
+
+/// Contact normal at pixel `(px, py)` of `side`, falling back to `fallback`.
+#[inline]
+fn normal_or(maps: &BodyMaps, side: Side, px: i32, py: i32, fallback: Vec3) -> Vec3 {
+    maps.normal_at(side, px, py).unwrap_or(fallback)
+}
+
+/// Pushes `p` (inside) to the nearest surface along ±z: the side with the smaller penetration.
+fn nearest_z(maps: &BodyMaps, p: Vec3, motion: Vec3) -> Contact {
+    let f: &BodyFrame = &maps.frame;
+    let n = maps.size;
+    let fi = f.to_side_image(p, Side::Front, n);
+    let bi = f.to_side_image(p, Side::Back, n);
+    let pf = penetration(maps, Side::Front, fi);
+    let pb = penetration(maps, Side::Back, bi);
+    let (side, i, surface) = match (pf, pb) {
+        (Some((a, da)), Some((b, db))) => {
+            if a <= b {
+                (Side::Front, fi, da)
+            } else {
+                (Side::Back, bi, db)
+            }
+        }
+        (Some((_, da)), None) => (Side::Front, fi, da),
+        (None, Some((_, db))) => (Side::Back, bi, db),
+        (None, None) => (Side::Front, fi, fi.z),
+    };
+    // just outside the surface: a hair in front of it in that camera's depth
+    let back_off = BACKOFF_M / f.depth_range_m();
+    let point = f.from_side_image(Vec3::new(i.x, i.y, (surface - back_off).max(0.0)), side, n);
+    let fallback = match side {
+        Side::Front => Vec3::Z,
+        Side::Back => -Vec3::Z,
+    };
+    let fallback = if motion.length_squared() > 0.0 { -motion.normalize() } else { fallback };
+    Contact {
+        point,
+        normal: normal_or(maps, side, i.x.floor() as i32, i.y.floor() as i32, fallback),
+        side,
+        t: 1.0,
+        kind: ContactKind::NearestZ,
+    }
+}
+
+/// The paper's continuous detection for a particle that moved from `prev` (P') to `p` (P).
+/// Returns the contact on the segment closest to P' (see the module docs for the rules).
+pub fn continuous_contact(maps: &BodyMaps, prev: Vec3, p: Vec3) -> Contact {
+    let f = &maps.frame;
+    let n = maps.size;
+    let motion = p - prev;
+    let mut best: Option<(Candidate, Side)> = None;
+    let mut fallback: Option<(Candidate, Side)> = None;
+    let mut cands = [[Candidate { t: 0.0, px: 0, py: 0 }; MAX_CANDIDATES]; 2];
+    let sides = [Side::Front, Side::Back];
+    let mut counts = [0usize; 2];
+    for (k, side) in sides.into_iter().enumerate() {
+        let a = f.to_side_image(prev, side, n);
+        let b = f.to_side_image(p, side, n);
+        counts[k] = walk_side(maps, side, a, b, &mut cands[k]);
+    }
+    for k in 0..2 {
+        let other = sides[1 - k];
+        for c in &cands[k][..counts[k]] {
+            if fallback.is_none_or(|(fc, _)| c.t < fc.t) {
+                fallback = Some((*c, sides[k]));
+            }
+            if best.is_some_and(|(bc, _)| bc.t <= c.t) {
+                continue;
+            }
+            // inside on the other side just after the crossing?
+            let probe = prev + motion * (c.t + 1e-3).min(1.0);
+            if inside_side(maps, other, f.to_side_image(probe, other, n)) {
+                best = Some((*c, sides[k]));
+            }
+        }
+    }
+    let Some((c, side)) = best.or(fallback) else {
+        return nearest_z(maps, p, motion);
+    };
+    let len = motion.length();
+    let t = if len > 0.0 { (c.t - BACKOFF_M / len).max(0.0) } else { 0.0 };
+    let fallback_n = if len > 0.0 { -motion / len } else { Vec3::Y };
+    Contact {
+        point: prev + motion * t,
+        normal: normal_or(maps, side, c.px, c.py, fallback_n),
+        side,
+        t,
+        kind: ContactKind::Swept,
+    }
+}
+
+/// Vassilev et al.'s non-continuous response: back to P', normal from the map chosen by the
+/// sign of the particle's box-space z (front half → front map).
+pub fn discrete_contact(maps: &BodyMaps, prev: Vec3, p: Vec3) -> Contact {
+    if is_inside(maps, prev) {
+        return nearest_z(maps, p, p - prev);
+    }
+    let f = &maps.frame;
+    let side = if p.z >= f.center.z { Side::Front } else { Side::Back };
+    let i = f.to_side_image(p, side, maps.size);
+    let motion = p - prev;
+    let fallback = if motion.length_squared() > 0.0 { -motion.normalize() } else { Vec3::Y };
+    Contact {
+        point: prev,
+        normal: normal_or(maps, side, i.x.floor() as i32, i.y.floor() as i32, fallback),
+        side,
+        t: 0.0,
+        kind: ContactKind::Previous,
+    }
+}
+
+/// Full detection for one particle in the given mode.
+#[inline]
+pub fn detect(maps: &BodyMaps, mode: CollisionMode, prev: Vec3, p: Vec3) -> Detection {
+    if !is_inside(maps, p) {
+        return Detection::Outside;
+    }
+    Detection::Inside(match mode {
+        CollisionMode::Continuous => continuous_contact(maps, prev, p),
+        CollisionMode::Discrete => discrete_contact(maps, prev, p),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::collide::maps::encode_normal;
+    use crate::mesh::Aabb;
+
+    /// Box [-0.5, 0.5] × [0, 1] × [-0.5, 0.5] (φ = W = 1 m) at 100 px: one pixel is 1 cm.
+    /// Slabs given as (x0, x1): y ∈ [0.3, 0.7], z ∈ [-0.1, 0.1]; front normal +Z, back -Z.
+    fn slabs(xs: &[(f32, f32)]) -> BodyMaps {
+        let frame = BodyFrame::from_box(&Aabb { min: Vec3::new(-0.5, 0.0, -0.5), max: Vec3::new(0.5, 1.0, 0.5) });
+        let mut m = BodyMaps::empty(frame, 100, 0.0);
+        for py in 30..70 {
+            for px in 0..100 {
+                for side in [Side::Front, Side::Back] {
+                    let c = frame.pixel_center_world_xy(px, py, side, 100);
+                    if xs.iter().any(|&(a, b)| c.x > a && c.x < b) {
+                        let i = (py * 100 + px) as usize;
+                        let s = m.side_mut(side);
+                        s.depth[i] = 0.4;
+                        s.normal[i] = encode_normal(if side == Side::Front { Vec3::Z } else { -Vec3::Z });
+                    }
+                }
+            }
+        }
+        m
+    }
+
+    fn contact(m: &BodyMaps, a: Vec3, b: Vec3) -> Contact {
+        match detect(m, CollisionMode::Continuous, a, b) {
+            Detection::Inside(c) => c,
+            Detection::Outside => panic!("expected a collision for {a} -> {b}"),
+        }
+    }
+
+    #[test]
+    fn straight_hit_on_the_front_segment() {
+        let m = slabs(&[(-0.2, 0.2)]);
+        let c = contact(&m, Vec3::new(0.0, 0.5, 0.3), Vec3::new(0.0, 0.5, 0.05));
+        assert_eq!(c.side, Side::Front);
+        assert_eq!(c.kind, ContactKind::Swept);
+        assert!((c.point.z - 0.1).abs() < 1e-4, "{}", c.point);
+        assert!((c.t - 0.8).abs() < 1e-3, "t = {}", c.t);
+        assert!((c.normal - Vec3::Z).length() < 1e-3);
+        assert!(!is_inside(&m, c.point), "the contact point tests outside");
+    }
+
+    #[test]
+    fn hit_on_the_back_segment() {
+        let m = slabs(&[(-0.2, 0.2)]);
+        let c = contact(&m, Vec3::new(0.01, 0.45, -0.3), Vec3::new(0.01, 0.45, -0.05));
+        assert_eq!(c.side, Side::Back);
+        assert!((c.point.z + 0.1).abs() < 1e-4, "{}", c.point);
+        assert!((c.normal + Vec3::Z).length() < 1e-3);
+    }
+
+    #[test]
+    fn two_candidates_take_the_one_closest_to_p_prime() {
+        // passes through slab A (x 0.1..0.2) and ends inside slab B (x -0.2..-0.1)
+        let m = slabs(&[(0.1, 0.2), (-0.2, -0.1)]);
+        let (a, b) = (Vec3::new(0.3, 0.5, 0.0), Vec3::new(-0.15, 0.5, 0.0));
+        let c = contact(&m, a, b);
+        // entry into A at its silhouette x = 0.2 (pixel border), t = 0.1 / 0.45
+        assert!((c.point.x - 0.2).abs() < 1e-3, "{}", c.point);
+        assert!((c.t - 0.1 / 0.45).abs() < 1e-3, "t = {}", c.t);
+    }
+
+    #[test]
+    fn miss_is_outside() {
+        let m = slabs(&[(-0.2, 0.2)]);
+        for p in [Vec3::new(0.0, 0.5, 0.15), Vec3::new(0.3, 0.5, 0.0), Vec3::new(0.0, 0.8, 0.0), Vec3::new(0.0, 2.0, 0.0)] {
+            assert_eq!(detect(&m, CollisionMode::Continuous, p + Vec3::Y * 0.01, p), Detection::Outside, "{p}");
+        }
+    }
+
+    #[test]
+    fn sub_pixel_segment_finds_the_exact_depth_crossing() {
+        let m = slabs(&[(-0.2, 0.2)]);
+        let c = contact(&m, Vec3::new(0.003, 0.5, 0.1004), Vec3::new(0.003, 0.5, 0.0996));
+        assert_eq!(c.kind, ContactKind::Swept);
+        assert!((c.point.z - 0.1).abs() < 2e-5, "{}", c.point);
+        assert!((c.t - 0.5).abs() < 0.05, "t = {}", c.t);
+    }
+
+    #[test]
+    fn prev_already_inside_goes_to_the_nearest_surface_along_z() {
+        let m = slabs(&[(-0.2, 0.2)]);
+        let c = contact(&m, Vec3::new(0.0, 0.5, 0.07), Vec3::new(0.0, 0.5, 0.08));
+        assert_eq!(c.kind, ContactKind::NearestZ);
+        assert_eq!(c.side, Side::Front);
+        assert!((c.point.z - 0.1).abs() < 1e-4, "{}", c.point);
+        let c = contact(&m, Vec3::new(0.0, 0.5, -0.07), Vec3::new(0.0, 0.5, -0.08));
+        assert_eq!(c.side, Side::Back);
+        assert!((c.point.z + 0.1).abs() < 1e-4, "{}", c.point);
+    }
+
+    #[test]
+    fn discrete_mode_goes_back_to_p_prime() {
+        let m = slabs(&[(-0.2, 0.2)]);
+        let a = Vec3::new(0.0, 0.5, 0.3);
+        match detect(&m, CollisionMode::Discrete, a, Vec3::new(0.0, 0.5, 0.05)) {
+            Detection::Inside(c) => {
+                assert_eq!(c.point, a);
+                assert_eq!(c.kind, ContactKind::Previous);
+                assert!((c.normal - Vec3::Z).length() < 1e-3);
+            }
+            Detection::Outside => panic!("expected a collision"),
+        }
+    }
+
+    #[test]
+    fn long_segment_far_outside_the_map_is_clipped_not_walked() {
+        let m = slabs(&[(-0.2, 0.2)]);
+        let c = contact(&m, Vec3::new(0.0, 0.5, 1e3), Vec3::new(0.0, 0.5, 0.0));
+        assert!((c.point.z - 0.1).abs() < 1e-2, "{}", c.point);
+    }
+}

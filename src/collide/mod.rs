@@ -1,0 +1,56 @@
+//! Image-space collision between cloth particles and the body (paper §2).
+
+pub mod detect;
+pub mod frame;
+pub mod maps;
+pub mod response;
+
+pub use detect::{detect, is_inside, Contact, ContactKind, Detection};
+pub use frame::{BodyFrame, ImagePoint, Side};
+pub use maps::BodyMaps;
+
+use crate::params::CollisionMode;
+use glam::Vec3;
+
+/// Counters of one collision pass.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CollisionStats {
+    /// Particles found inside the body and moved to a contact.
+    pub contacts: usize,
+    /// Of those, contacts resolved by the ±z fallback (P' already inside).
+    pub degenerate: usize,
+}
+
+/// Runs detection and response (Eq. 4, §2.4, Eq. 5) on every free particle.
+/// `prev` holds P' (positions before the step), `pos`/`vel` the predicted state, updated in
+/// place. `in_contact[i]` is set when particle `i` collided in this pass.
+#[allow(clippy::too_many_arguments)]
+pub fn collide_particles(
+    maps: &BodyMaps,
+    mode: CollisionMode,
+    friction: f32,
+    restitution: f32,
+    prev: &[Vec3],
+    pos: &mut [Vec3],
+    vel: &mut [Vec3],
+    pinned: &[bool],
+    in_contact: &mut [bool],
+) -> CollisionStats {
+    let mut stats = CollisionStats::default();
+    let bbox = maps.frame.aabb();
+    for i in 0..pos.len() {
+        if pinned[i] || !bbox.contains(pos[i]) {
+            continue;
+        }
+        if let Detection::Inside(c) = detect(maps, mode, prev[i], pos[i]) {
+            pos[i] = c.point;
+            vel[i] = response::respond(vel[i], c.normal, friction, restitution);
+            in_contact[i] = true;
+            stats.contacts += 1;
+            if c.kind == ContactKind::NearestZ {
+                stats.degenerate += 1;
+            }
+        }
+    }
+    stats
+}

@@ -1,0 +1,194 @@
+//! The drape report (`tryon drape --report`): scene facts, parameters, timings, and the
+//! accuracy figures measured **exactly** against the body mesh, never with the maps.
+
+use crate::cloth::Cloth;
+use crate::mesh::exact::ExactBody;
+use crate::mesh::TriMesh;
+use crate::params::SimParams;
+use serde::Serialize;
+
+/// Avatar facts.
+#[derive(Debug, Clone, Serialize)]
+pub struct AvatarInfo {
+    /// File the avatar came from.
+    pub path: String,
+    /// Vertex count.
+    pub vertices: usize,
+    /// Triangle count.
+    pub triangles: usize,
+    /// Height (y extent), metres.
+    pub height_m: f32,
+    /// Bounding box minimum, metres.
+    pub bbox_min_m: [f32; 3],
+    /// Bounding box maximum, metres.
+    pub bbox_max_m: [f32; 3],
+}
+
+impl AvatarInfo {
+    /// Facts of `mesh` loaded from `path`.
+    pub fn new(path: &str, mesh: &TriMesh) -> AvatarInfo {
+        let b = mesh.aabb();
+        AvatarInfo {
+            path: path.to_string(),
+            vertices: mesh.positions.len(),
+            triangles: mesh.triangles.len(),
+            height_m: b.size().y,
+            bbox_min_m: b.min.to_array(),
+            bbox_max_m: b.max.to_array(),
+        }
+    }
+}
+
+/// Garment facts (at the end of the drape).
+#[derive(Debug, Clone, Serialize)]
+pub struct GarmentInfo {
+    /// Pattern file or `sheet:N`.
+    pub path: String,
+    /// Particle count.
+    pub particles: usize,
+    /// Triangle count.
+    pub triangles: usize,
+    /// Seam pairs still unwelded.
+    pub seams: usize,
+    /// Bounding box minimum, metres.
+    pub bbox_min_m: [f32; 3],
+    /// Bounding box maximum, metres.
+    pub bbox_max_m: [f32; 3],
+}
+
+/// Parameters echoed in the report.
+#[derive(Debug, Clone, Serialize)]
+pub struct ParamInfo {
+    /// continuous | discrete.
+    pub collision: String,
+    /// Map side, pixels.
+    pub map_size: u32,
+    /// ε, metres.
+    pub epsilon_m: f32,
+    /// C_fric.
+    pub friction: f32,
+    /// C_res.
+    pub restitution: f32,
+    /// Integration step, seconds.
+    pub dt_s: f32,
+    /// Integration steps per frame.
+    pub substeps: u32,
+    /// Every parameter.
+    pub all: SimParams,
+}
+
+/// Timings, milliseconds.
+#[derive(Debug, Clone, Serialize)]
+pub struct Timing {
+    /// Map bake.
+    pub bake: f64,
+    /// Which baker made the maps (cpu | gpu: adapter name).
+    pub baker: String,
+    /// Collision detection + response per integration step.
+    pub collision_per_step: f64,
+    /// Cloth forces + integration per integration step.
+    pub cloth_per_step: f64,
+    /// Collision + cloth per frame.
+    pub per_frame: f64,
+    /// Whole command.
+    pub wall: f64,
+    /// The paper's figures for its first scene, for comparison (2013 CPU, 2,400 particles).
+    pub paper_bunny_collision_per_step: f64,
+    /// See above.
+    pub paper_bunny_cloth_per_step: f64,
+}
+
+/// Summary statistics in millimetres.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct Stats {
+    /// Mean.
+    pub mean: f64,
+    /// Standard deviation.
+    pub std: f64,
+    /// Maximum.
+    pub max: f64,
+    /// Sample count.
+    pub count: usize,
+}
+
+impl Stats {
+    /// Statistics of `v`.
+    pub fn of(v: &[f64]) -> Stats {
+        if v.is_empty() {
+            return Stats::default();
+        }
+        let n = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
+        Stats { mean, std: var.sqrt(), max: v.iter().cloned().fold(f64::MIN, f64::max), count: v.len() }
+    }
+}
+
+/// Accuracy of a cloth against the body, measured exactly.
+#[derive(Debug, Clone, Serialize)]
+pub struct Accuracy {
+    /// Particles inside the body mesh (generalised winding number > 0.5).
+    pub penetrating_particles: usize,
+    /// Deepest of those, millimetres below the surface.
+    pub max_penetration_mm: f64,
+    /// Distance to the un-offset surface of particles within 2 ε of it.
+    pub contact_distance_mm: Stats,
+}
+
+/// Measures `cloth` against `exact` (the body mesh).
+pub fn measure(exact: &ExactBody, body_box: &crate::mesh::Aabb, cloth: &Cloth, epsilon_m: f32) -> Accuracy {
+    let mut pen = 0;
+    let mut max_pen = 0.0f64;
+    let mut near = Vec::new();
+    let band = (2.0 * epsilon_m).max(1e-3);
+    let probe = body_box.padded(band);
+    for p in &cloth.pos {
+        if !probe.contains(*p) {
+            continue;
+        }
+        let d = exact.distance(*p) as f64;
+        let inside = body_box.contains(*p) && exact.is_inside(*p);
+        if inside {
+            pen += 1;
+            max_pen = max_pen.max(d * 1e3);
+        } else if d <= band as f64 {
+            near.push(d * 1e3);
+        }
+    }
+    Accuracy { penetrating_particles: pen, max_penetration_mm: max_pen, contact_distance_mm: Stats::of(&near) }
+}
+
+/// The whole `drape --report` JSON.
+#[derive(Debug, Clone, Serialize)]
+pub struct DrapeReport {
+    /// Avatar facts.
+    pub avatar: AvatarInfo,
+    /// Garment facts.
+    pub garment: GarmentInfo,
+    /// Parameters.
+    pub params: ParamInfo,
+    /// Frames simulated.
+    pub frames: u64,
+    /// Integration steps simulated.
+    pub steps: u64,
+    /// Timings.
+    pub timing_ms: Timing,
+    /// Particles inside the body at the end (exact test).
+    pub penetrating_particles: usize,
+    /// Deepest penetration at the end, millimetres.
+    pub max_penetration_mm: f64,
+    /// Contact distance statistics at the end, millimetres.
+    pub contact_distance_mm: Stats,
+    /// Largest distance between paired seam vertices at the end, millimetres.
+    pub max_seam_gap_mm: f64,
+    /// Particles in contact in the last frame (image-space).
+    pub contacts_last_frame: usize,
+    /// Contacts resolved by the ±z fallback over the run.
+    pub degenerate_contacts: u64,
+    /// Any NaN or infinity in the cloth state.
+    pub nan: bool,
+    /// The cloth left a generous box around the body or reached absurd speeds.
+    pub diverged: bool,
+    /// Kinetic energy at the end, joules.
+    pub kinetic_energy_j: f64,
+}

@@ -1,0 +1,180 @@
+//! The simulation loop: integrate the cloth, then collide every particle against the body maps,
+//! once per integration step; keeps per-stage timers for the UI and the reports.
+
+use crate::cloth::{step, Cloth, StepPlan};
+use crate::collide::{collide_particles, BodyMaps, CollisionStats};
+use crate::params::SimParams;
+use std::time::Instant;
+
+/// What one frame did and cost.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct FrameStats {
+    /// Integration steps taken this frame.
+    pub substeps: u32,
+    /// Integration step, seconds.
+    pub dt_s: f32,
+    /// Collision detection + response time this frame, milliseconds.
+    pub collision_ms: f64,
+    /// Cloth forces + integration time this frame, milliseconds.
+    pub cloth_ms: f64,
+    /// Particle collisions resolved this frame (summed over steps).
+    pub contacts: usize,
+    /// Of those, resolved by the ±z fallback.
+    pub degenerate: usize,
+    /// Particles in contact at the end of the frame.
+    pub particles_in_contact: usize,
+    /// Seam pairs welded this frame.
+    pub welded: usize,
+}
+
+/// Running totals over all frames.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Totals {
+    /// Frames simulated.
+    pub frames: u64,
+    /// Integration steps simulated.
+    pub steps: u64,
+    /// Summed collision time, milliseconds.
+    pub collision_ms: f64,
+    /// Summed cloth time, milliseconds.
+    pub cloth_ms: f64,
+    /// Summed contacts.
+    pub contacts: u64,
+}
+
+/// Seam welding hook: called once per frame, returns how many pairs it welded.
+pub type WeldFn = fn(&mut Cloth, &SimParams) -> usize;
+
+/// A cloth colliding with one baked body.
+pub struct Simulation {
+    /// Parameters (validated; the UI writes them through [`Simulation::set_params`]).
+    params: SimParams,
+    /// The body maps the collision reads.
+    maps: BodyMaps,
+    /// The cloth being simulated.
+    pub cloth: Cloth,
+    /// The cloth as it started, for [`Simulation::reset`].
+    initial: Cloth,
+    plan: StepPlan,
+    plan_dirty: bool,
+    /// Simulated time since the start, seconds.
+    pub time_s: f64,
+    /// Totals since the start.
+    pub totals: Totals,
+    /// Optional welding of close seam pairs (set by garment loading).
+    pub weld: Option<WeldFn>,
+}
+
+impl Simulation {
+    /// New simulation; `params` are clamped into their valid ranges.
+    pub fn new(cloth: Cloth, maps: BodyMaps, params: SimParams) -> Simulation {
+        let params = params.clamped();
+        let plan = step::stable_step(&cloth, &params);
+        Simulation {
+            initial: cloth.clone(),
+            cloth,
+            maps,
+            params,
+            plan,
+            plan_dirty: false,
+            time_s: 0.0,
+            totals: Totals::default(),
+            weld: None,
+        }
+    }
+
+    /// Current parameters.
+    pub fn params(&self) -> &SimParams {
+        &self.params
+    }
+
+    /// Replaces the parameters (clamped); the step is re-planned on the next frame. The maps are
+    /// not re-baked here: the caller re-bakes when ε or the map size change and calls
+    /// [`Simulation::set_maps`].
+    pub fn set_params(&mut self, params: SimParams) {
+        let params = params.clamped();
+        if params != self.params {
+            self.params = params;
+            self.plan_dirty = true;
+        }
+    }
+
+    /// The body maps in use.
+    pub fn maps(&self) -> &BodyMaps {
+        &self.maps
+    }
+
+    /// Swaps in freshly baked maps.
+    pub fn set_maps(&mut self, maps: BodyMaps) {
+        self.maps = maps;
+    }
+
+    /// The current step plan (step size, substeps).
+    pub fn plan(&mut self) -> &StepPlan {
+        self.replan();
+        &self.plan
+    }
+
+    fn replan(&mut self) {
+        if self.plan_dirty || self.plan.stretch_c.len() != self.cloth.stretch.len() || self.plan.bend_c.len() != self.cloth.bend.len() {
+            self.plan = step::stable_step(&self.cloth, &self.params);
+            self.plan_dirty = false;
+        }
+    }
+
+    /// Back to the starting cloth; time and totals restart.
+    pub fn reset(&mut self) {
+        self.cloth = self.initial.clone();
+        self.time_s = 0.0;
+        self.totals = Totals::default();
+        self.plan_dirty = true;
+    }
+
+    /// Simulates one frame (`frame_dt_s`): substeps of forces, Eq. (1), collision, Eq. (5).
+    pub fn step_frame(&mut self) -> FrameStats {
+        self.replan();
+        let p = &self.params;
+        let mut fs = FrameStats { substeps: self.plan.substeps, dt_s: self.plan.dt_s, ..Default::default() };
+        self.cloth.in_contact.iter_mut().for_each(|c| *c = false);
+        let mut t = self.time_s;
+        for _ in 0..self.plan.substeps {
+            let ease = if p.gravity_ease_s > 0.0 { (t / p.gravity_ease_s as f64).min(1.0) as f32 } else { 1.0 };
+            let t0 = Instant::now();
+            step::accumulate_forces(&mut self.cloth, p, &self.plan, ease);
+            step::integrate(&mut self.cloth, self.plan.dt_s);
+            let t1 = Instant::now();
+            let c = &mut self.cloth;
+            let CollisionStats { contacts, degenerate } = collide_particles(
+                &self.maps,
+                p.collision,
+                p.friction,
+                p.restitution,
+                &c.prev,
+                &mut c.pos,
+                &mut c.vel,
+                &c.pinned,
+                &mut c.in_contact,
+            );
+            let t2 = Instant::now();
+            fs.cloth_ms += (t1 - t0).as_secs_f64() * 1e3;
+            fs.collision_ms += (t2 - t1).as_secs_f64() * 1e3;
+            fs.contacts += contacts;
+            fs.degenerate += degenerate;
+            t += self.plan.dt_s as f64;
+        }
+        if let Some(weld) = self.weld {
+            fs.welded = weld(&mut self.cloth, &self.params);
+            if fs.welded > 0 {
+                self.plan_dirty = true;
+            }
+        }
+        fs.particles_in_contact = self.cloth.in_contact.iter().filter(|&&c| c).count();
+        self.time_s = t;
+        self.totals.frames += 1;
+        self.totals.steps += fs.substeps as u64;
+        self.totals.collision_ms += fs.collision_ms;
+        self.totals.cloth_ms += fs.cloth_ms;
+        self.totals.contacts += fs.contacts as u64;
+        fs
+    }
+}

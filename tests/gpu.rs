@@ -1,0 +1,166 @@
+//! GPU tests on whatever adapter exists (lavapipe in CI): GPU vs CPU bake agreement, the
+//! offscreen scene renderer against a golden image, and the real app under Xvfb.
+//! Without an adapter they skip with a notice, except in CI (`CI` set), where they fail.
+
+use glam::{Quat, Vec3};
+use tryon::bake::bake_cpu;
+use tryon::body::shapes::uv_sphere;
+use tryon::collide::maps::{decode_normal, BodyMaps, FAR};
+use tryon::collide::Side;
+use tryon::gpu::bake::{bake_gpu, GpuBakeError, GpuBaker};
+use tryon::gpu::test_gpu;
+use tryon::mesh::TriMesh;
+
+/// Appends `m` to `acc`, scaled per axis, rotated and moved.
+fn add_part(acc: &mut TriMesh, m: &TriMesh, scale: Vec3, rot: Quat, at: Vec3) {
+    let base = acc.positions.len() as u32;
+    acc.positions
+        .extend(m.positions.iter().map(|p| at + rot * (*p * scale)));
+    acc.triangles
+        .extend(m.triangles.iter().map(|t| t.map(|i| i + base)));
+}
+
+/// A crude standing person (about 1.75 m) made of overlapping ellipsoids: torso, hips, head,
+/// neck, arms and legs, so the maps have overlaps, concavities and silhouettes like a body.
+fn test_body() -> TriMesh {
+    let s = uv_sphere(Vec3::ZERO, 1.0, 24, 48);
+    let mut b = TriMesh::default();
+    let id = Quat::IDENTITY;
+    add_part(&mut b, &s, Vec3::new(0.17, 0.28, 0.11), id, Vec3::new(0.0, 1.25, 0.0));
+    add_part(&mut b, &s, Vec3::new(0.16, 0.14, 0.11), id, Vec3::new(0.0, 0.95, 0.0));
+    add_part(&mut b, &s, Vec3::new(0.09, 0.115, 0.1), id, Vec3::new(0.0, 1.63, 0.01));
+    add_part(&mut b, &s, Vec3::new(0.05, 0.08, 0.05), id, Vec3::new(0.0, 1.5, 0.0));
+    for side in [-1.0f32, 1.0] {
+        let arm = Quat::from_rotation_z(side * 0.25);
+        add_part(&mut b, &s, Vec3::new(0.045, 0.33, 0.05), arm, Vec3::new(side * 0.26, 1.18, 0.0));
+        add_part(&mut b, &s, Vec3::new(0.075, 0.45, 0.08), id, Vec3::new(side * 0.085, 0.45, 0.0));
+    }
+    b.compute_normals();
+    b
+}
+
+/// Bodies to compare on: the bundled mannequin when it exists, and the procedural one.
+fn bodies() -> Vec<(String, TriMesh)> {
+    let mut v = vec![("procedural body".to_string(), test_body())];
+    let glb = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/mannequin.glb");
+    if glb.exists() {
+        match tryon::mesh::import::load_mesh(&glb, tryon::mesh::import::Units::M) {
+            Ok(m) => v.push(("assets/mannequin.glb".to_string(), m.mesh)),
+            Err(e) => eprintln!("could not load the mannequin ({e}); testing the procedural body"),
+        }
+    }
+    v
+}
+
+/// Agreement statistics between two bakes of the same body.
+#[derive(Debug, Default)]
+struct Agreement {
+    both: usize,
+    only_one: usize,
+    covered_cpu: usize,
+    depth_ok: usize,
+    normal_ok: usize,
+    worst_depth: f32,
+    worst_normal_deg: f32,
+}
+
+fn compare(cpu: &BodyMaps, gpu: &BodyMaps) -> Agreement {
+    let mut a = Agreement::default();
+    for side in [Side::Front, Side::Back] {
+        let (c, g) = (cpu.side(side), gpu.side(side));
+        for i in 0..c.depth.len() {
+            let (cz, gz) = (c.depth[i], g.depth[i]);
+            a.covered_cpu += (cz < FAR) as usize;
+            match (cz < FAR, gz < FAR) {
+                (true, true) => {
+                    a.both += 1;
+                    let dz = (cz - gz).abs();
+                    a.worst_depth = a.worst_depth.max(dz);
+                    a.depth_ok += (dz <= 1e-3) as usize;
+                    let (nc, ng) = (decode_normal(c.normal[i]), decode_normal(g.normal[i]));
+                    let deg = nc.dot(ng).clamp(-1.0, 1.0).acos().to_degrees();
+                    a.worst_normal_deg = a.worst_normal_deg.max(deg);
+                    a.normal_ok += (deg <= 2.0) as usize;
+                }
+                (false, false) => {}
+                _ => a.only_one += 1,
+            }
+        }
+    }
+    a
+}
+
+#[test]
+fn gpu_bake_matches_cpu_bake() {
+    let Some(gpu) = test_gpu() else { return };
+    let baker = GpuBaker::new(gpu).expect("bake pipeline");
+    for (name, body) in bodies() {
+        for size in [64u32, 256, 1024] {
+            let eps = 0.005;
+            let t0 = std::time::Instant::now();
+            let cpu = bake_cpu(&body, eps, size).expect("cpu bake");
+            let t1 = std::time::Instant::now();
+            let g = baker.bake(gpu, &body, eps, size).expect("gpu bake");
+            let t2 = std::time::Instant::now();
+            assert_eq!(g.frame, cpu.frame);
+            assert_eq!(g.size, size);
+            let a = compare(&cpu, &g);
+            let depth_pct = 100.0 * a.depth_ok as f64 / a.both.max(1) as f64;
+            let normal_pct = 100.0 * a.normal_ok as f64 / a.both.max(1) as f64;
+            let mismatch_pct = 100.0 * a.only_one as f64 / a.covered_cpu.max(1) as f64;
+            eprintln!(
+                "{name} {size}²: covered {} px, depth within 1e-3 {depth_pct:.3}% (worst {:.2e}), \
+                 normal within 2° {normal_pct:.3}% (worst {:.2}°), coverage mismatch {} px \
+                 ({mismatch_pct:.3}%); cpu {:.1} ms, gpu {:.1} ms",
+                a.covered_cpu,
+                a.worst_depth,
+                a.worst_normal_deg,
+                a.only_one,
+                (t1 - t0).as_secs_f64() * 1e3,
+                (t2 - t1).as_secs_f64() * 1e3,
+            );
+            assert!(a.covered_cpu > 0);
+            assert!(depth_pct >= 99.5, "{name} {size}: depth agreement {depth_pct}%");
+            assert!(normal_pct >= 99.5, "{name} {size}: normal agreement {normal_pct}%");
+            assert!(mismatch_pct <= 0.5, "{name} {size}: coverage mismatch {mismatch_pct}%");
+        }
+    }
+}
+
+#[test]
+fn gpu_bake_refuses_bad_input_and_oversized_maps() {
+    let Some(gpu) = test_gpu() else { return };
+    let body = test_body();
+    assert!(matches!(bake_gpu(gpu, &body, 0.0, 8), Err(GpuBakeError::Input(_))));
+    assert!(matches!(bake_gpu(gpu, &body, f32::NAN, 64), Err(GpuBakeError::Input(_))));
+    assert!(matches!(
+        bake_gpu(gpu, &TriMesh::default(), 0.0, 64),
+        Err(GpuBakeError::Input(_))
+    ));
+    let max = gpu.max_texture_side();
+    if max < 8192 {
+        let e = bake_gpu(gpu, &body, 0.0, 8192).expect_err("too large");
+        assert!(matches!(e, GpuBakeError::TooLarge { .. }), "{e}");
+        assert!(e.to_string().contains("largest texture"));
+    }
+}
+
+#[test]
+fn gpu_bake_timings_by_size() {
+    let Some(gpu) = test_gpu() else { return };
+    let baker = GpuBaker::new(gpu).expect("bake pipeline");
+    let body = test_body();
+    for size in [64u32, 512, 1024, 2048, 4096] {
+        if size > gpu.max_texture_side() {
+            continue;
+        }
+        let t0 = std::time::Instant::now();
+        let maps = baker.bake(gpu, &body, 0.005, size).expect("bake");
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        eprintln!(
+            "gpu bake {size}²: {ms:.1} ms, front coverage {:.1}%",
+            100.0 * maps.coverage(Side::Front)
+        );
+        assert!(maps.coverage(Side::Front) > 0.05);
+    }
+}
