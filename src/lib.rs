@@ -11,6 +11,7 @@ pub mod collide;
 pub mod mesh;
 pub mod params;
 pub mod report;
+pub mod scene;
 pub mod sim;
 
 pub use mesh::{Aabb, TriMesh};
@@ -18,3 +19,4 @@ pub use params::{CollisionMode, SimParams};
 pub mod garment;
 #[cfg(feature = "viewer")]
 pub mod gpu;
+pub mod bench;

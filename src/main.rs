@@ -1,5 +1,16 @@
 //! The `tryon` binary: the viewer by default, and the headless subcommands of `spec/cli.md`.
 
-fn main() {
-    eprintln!("tryon: the command line is being assembled");
+mod cli;
+
+use clap::Parser;
+
+fn main() -> std::process::ExitCode {
+    let args = cli::Cli::parse();
+    match cli::run(args) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("tryon: error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
 }

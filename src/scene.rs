@@ -4,7 +4,6 @@
 use crate::cloth::Cloth;
 use crate::mesh::{Aabb, TriMesh};
 use crate::params::SimParams;
-use glam::Vec3;
 use std::path::{Path, PathBuf};
 
 /// Particles of the default `sheet` (the paper's bunny scene).
@@ -113,6 +112,11 @@ impl Scene {
 pub fn build_cloth(garment: &GarmentSpec, body: &TriMesh, params: &SimParams) -> anyhow::Result<(Cloth, Option<crate::sim::WeldFn>)> {
     match garment {
         GarmentSpec::Sheet { particles } => Ok((crate::cloth::sheet::sheet_cloth(&body.aabb(), *particles, params), None)),
-        GarmentSpec::Pattern(path) => anyhow::bail!("{}: sewing patterns are not supported yet", path.display()),
+        GarmentSpec::Pattern(path) => {
+            let g = crate::garment::load_garment(path, &body.aabb(), params)?;
+            let cloth = crate::garment::sew::garment_to_cloth(&g, params);
+            let weld: crate::sim::WeldFn = crate::garment::sew::weld_close_seams;
+            Ok((cloth, Some(weld)))
+        }
     }
 }

@@ -40,6 +40,8 @@ pub struct Totals {
     pub cloth_ms: f64,
     /// Summed contacts.
     pub contacts: u64,
+    /// Summed contacts resolved by the ±z fallback.
+    pub degenerate: u64,
 }
 
 /// Seam welding hook: called once per frame, returns how many pairs it welded.
@@ -175,6 +177,7 @@ impl Simulation {
         self.totals.collision_ms += fs.collision_ms;
         self.totals.cloth_ms += fs.cloth_ms;
         self.totals.contacts += fs.contacts as u64;
+        self.totals.degenerate += fs.degenerate as u64;
         fs
     }
 }

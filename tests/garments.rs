@@ -20,7 +20,10 @@ fn shared_data() -> Option<PathBuf> {
     if p.is_dir() {
         Some(p)
     } else {
-        eprintln!("skipping: {} not found (shared test data absent)", p.display());
+        eprintln!(
+            "skipping: {} not found (shared test data absent)",
+            p.display()
+        );
         None
     }
 }
@@ -66,7 +69,11 @@ fn dense_area(curves: &[EdgeCurve]) -> f64 {
         }
     }
     let n = pts.len();
-    ((0..n).map(|i| pts[i].perp_dot(pts[(i + 1) % n])).sum::<f64>() * 0.5).abs()
+    ((0..n)
+        .map(|i| pts[i].perp_dot(pts[(i + 1) % n]))
+        .sum::<f64>()
+        * 0.5)
+        .abs()
 }
 
 fn min_angle_deg(g: &Garment) -> f32 {
@@ -86,7 +93,11 @@ fn min_angle_deg(g: &Garment) -> f32 {
 fn every_shared_pattern_meshes_with_the_exact_area() {
     let Some(data) = shared_data() else { return };
     let files = shared_patterns(&data);
-    assert!(files.len() >= 9, "expected the 9 shared patterns, found {}", files.len());
+    assert!(
+        files.len() >= 9,
+        "expected the 9 shared patterns, found {}",
+        files.len()
+    );
     let body = reference_body_aabb();
     for f in &files {
         let pattern = read_pattern(f).unwrap_or_else(|e| panic!("{e}"));
@@ -107,7 +118,13 @@ fn every_shared_pattern_meshes_with_the_exact_area() {
             );
             let rel = (info.mesh_area_m2 - info.exact_area_m2).abs() / info.exact_area_m2;
             worst_rel = worst_rel.max(rel);
-            assert!(rel < 0.005, "{}: {}: mesh area error {:.3}%", f.display(), panel.name, rel * 100.0);
+            assert!(
+                rel < 0.005,
+                "{}: {}: mesh area error {:.3}%",
+                f.display(),
+                panel.name,
+                rel * 100.0
+            );
             exact_total += info.exact_area_m2;
             mesh_total += info.mesh_area_m2;
             // triangles face the right side: 2D winding equals the outline's
@@ -115,7 +132,8 @@ fn every_shared_pattern_meshes_with_the_exact_area() {
             for t in g.triangles.iter().filter(|t| {
                 (t[0] as usize) >= first && (t[0] as usize) < first + info.vertex_count as usize
             }) {
-                let [a, b, c] = t.map(|i| DVec2::new(g.uvs[i as usize][0] as f64, g.uvs[i as usize][1] as f64));
+                let [a, b, c] =
+                    t.map(|i| DVec2::new(g.uvs[i as usize][0] as f64, g.uvs[i as usize][1] as f64));
                 assert!((b - a).perp_dot(c - a) * info.winding > 0.0);
             }
         }
@@ -146,8 +164,8 @@ fn stitched_edges_have_equal_vertex_counts_and_spacing() {
     for f in &files {
         let pattern = read_pattern(f).unwrap_or_else(|e| panic!("{e}"));
         for spacing in [0.01, 0.025] {
-            let (g, infos) =
-                build_garment(&pattern, &reference_body_aabb(), spacing).unwrap_or_else(|e| panic!("{e}"));
+            let (g, infos) = build_garment(&pattern, &reference_body_aabb(), spacing)
+                .unwrap_or_else(|e| panic!("{e}"));
             for (si, s) in pattern.stitches.iter().enumerate() {
                 let va = &infos[s.a.panel].edge_vertices[s.a.edge];
                 let vb = &infos[s.b.panel].edge_vertices[s.b.edge];
@@ -160,7 +178,11 @@ fn stitched_edges_have_equal_vertex_counts_and_spacing() {
                     for w in e.windows(2) {
                         let (a, b) = (g.uvs[w[0] as usize], g.uvs[w[1] as usize]);
                         let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
-                        assert!(d <= spacing as f32 * 1.001 + 1e-6, "{}: segment {d} m", f.display());
+                        assert!(
+                            d <= spacing as f32 * 1.001 + 1e-6,
+                            "{}: segment {d} m",
+                            f.display()
+                        );
                     }
                 }
             }
@@ -169,7 +191,10 @@ fn stitched_edges_have_equal_vertex_counts_and_spacing() {
                 .iter()
                 .map(|s| infos[s.a.panel].edge_vertices[s.a.edge].len())
                 .sum();
-            assert!(g.seams.len() <= n_pairs && g.seams.len() + 2 * pattern.stitches.len() >= n_pairs / 2);
+            assert!(
+                g.seams.len() <= n_pairs
+                    && g.seams.len() + 2 * pattern.stitches.len() >= n_pairs / 2
+            );
         }
     }
 }
@@ -245,15 +270,26 @@ fn welding_every_seam_gives_one_connected_oriented_garment() {
             cloth.stretch.len(),
             cloth.bend.len()
         );
-        assert_eq!(components, 1, "{}: sewn garment is not one piece", f.display());
-        assert_eq!(same_dir, 0, "{}: seams join panels with opposite right sides", f.display());
+        assert_eq!(
+            components,
+            1,
+            "{}: sewn garment is not one piece",
+            f.display()
+        );
+        assert_eq!(
+            same_dir,
+            0,
+            "{}: seams join panels with opposite right sides",
+            f.display()
+        );
     }
 }
 
 #[test]
 fn circle_skirt_arcs_are_concentric() {
     let Some(data) = shared_data() else { return };
-    let p = read_pattern(&data.join("patterns/garmentcode/skirt-circle.json")).unwrap_or_else(|e| panic!("{e}"));
+    let p = read_pattern(&data.join("patterns/garmentcode/skirt-circle.json"))
+        .unwrap_or_else(|e| panic!("{e}"));
     let mut centers = Vec::new();
     for panel in &p.panels {
         for c in panel_curves(panel) {
@@ -279,7 +315,9 @@ fn own_garments_fit_the_body_and_gpg_frame_is_lifted() {
     let files = own_garments();
     for name in ["tshirt", "skirt", "trousers", "dress"] {
         assert!(
-            files.iter().any(|f| f.file_stem().is_some_and(|s| s == name)),
+            files
+                .iter()
+                .any(|f| f.file_stem().is_some_and(|s| s == name)),
             "garments/{name}.json missing"
         );
     }
@@ -297,15 +335,29 @@ fn own_garments_fit_the_body_and_gpg_frame_is_lifted() {
             g.max_seam_gap_mm()
         );
         assert!(b.min.y >= -0.01 && b.max.y <= male.max.y, "{}", f.display());
-        assert!(b.min.z < 0.0 && b.max.z > 0.1, "{}: panels should surround the body", f.display());
+        assert!(
+            b.min.z < 0.0 && b.max.z > 0.1,
+            "{}: panels should surround the body",
+            f.display()
+        );
         assert!(!g.seams.is_empty());
     }
     if let Some(data) = shared_data() {
-        let tee = load_garment(&data.join("patterns/gpg/tee.json"), &male, &params).unwrap_or_else(|e| panic!("{e}"));
-        let gc = load_garment(&data.join("patterns/garmentcode/tshirt.json"), &male, &params)
+        let tee = load_garment(&data.join("patterns/gpg/tee.json"), &male, &params)
             .unwrap_or_else(|e| panic!("{e}"));
+        let gc = load_garment(
+            &data.join("patterns/garmentcode/tshirt.json"),
+            &male,
+            &params,
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
         let (a, b) = (tee.aabb(), gc.aabb());
-        assert!((a.max.y - b.max.y).abs() < 0.05, "GPG tee top {} vs GarmentCode {}", a.max.y, b.max.y);
+        assert!(
+            (a.max.y - b.max.y).abs() < 0.05,
+            "GPG tee top {} vs GarmentCode {}",
+            a.max.y,
+            b.max.y
+        );
     }
 }
 
@@ -317,10 +369,15 @@ fn spacing_controls_particle_count() {
         particle_spacing_m: 0.02,
         ..SimParams::default()
     };
-    let a = load_garment(&f, &reference_body_aabb(), &SimParams::default()).unwrap_or_else(|e| panic!("{e}"));
+    let a = load_garment(&f, &reference_body_aabb(), &SimParams::default())
+        .unwrap_or_else(|e| panic!("{e}"));
     let b = load_garment(&f, &reference_body_aabb(), &coarse).unwrap_or_else(|e| panic!("{e}"));
     let ratio = a.positions.len() as f64 / b.positions.len() as f64;
-    println!("tshirt particles: 1 cm {} / 2 cm {} (ratio {ratio:.2})", a.positions.len(), b.positions.len());
+    println!(
+        "tshirt particles: 1 cm {} / 2 cm {} (ratio {ratio:.2})",
+        a.positions.len(),
+        b.positions.len()
+    );
     assert!(ratio > 3.0 && ratio < 5.0);
     // mean edge length is near the spacing
     let mut sum = 0.0f64;
@@ -389,7 +446,8 @@ fn the_good_example_loads_with_both_curvature_forms_and_right_wrong() {
     let p = write_temp("good.json", GOOD);
     let pat = read_pattern(&p).unwrap_or_else(|e| panic!("{e}"));
     assert!(pat.stitches[1].right_wrong && !pat.stitches[0].right_wrong);
-    let (g, infos) = build_garment(&pat, &reference_body_aabb(), 0.01).unwrap_or_else(|e| panic!("{e}"));
+    let (g, infos) =
+        build_garment(&pat, &reference_body_aabb(), 0.01).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(g.panel_names.len(), 2);
     assert_eq!(g.panel_of_vertex.len(), g.positions.len());
     assert_eq!(g.uvs.len(), g.positions.len());
@@ -426,7 +484,10 @@ fn the_good_example_loads_with_both_curvature_forms_and_right_wrong() {
 
 #[test]
 fn malformed_json_reports_line_and_column() {
-    let e = load_err("broken.json", "{\n  \"pattern\": {\n    \"panels\": [1, 2,,]\n  }\n}");
+    let e = load_err(
+        "broken.json",
+        "{\n  \"pattern\": {\n    \"panels\": [1, 2,,]\n  }\n}",
+    );
     match e {
         PatternError::Json { line, column, .. } => {
             assert_eq!(line, 3);
@@ -434,15 +495,30 @@ fn malformed_json_reports_line_and_column() {
         }
         other => panic!("wrong error: {other}"),
     }
-    assert!(matches!(load_err("nan.json", &GOOD.replace("[40, 0]", "[NaN, 0]")), PatternError::Json { .. }));
-    assert!(matches!(load_err("empty.json", ""), PatternError::Json { .. }));
-    assert!(matches!(load_err("notpattern.json", "[1, 2, 3]"), PatternError::Format { .. }));
     assert!(matches!(
-        load_err("wrongtype.json", &GOOD.replace("\"translation\": [-20, 90, 25]", "\"translation\": \"up\"")),
+        load_err("nan.json", &GOOD.replace("[40, 0]", "[NaN, 0]")),
+        PatternError::Json { .. }
+    ));
+    assert!(matches!(
+        load_err("empty.json", ""),
+        PatternError::Json { .. }
+    ));
+    assert!(matches!(
+        load_err("notpattern.json", "[1, 2, 3]"),
         PatternError::Format { .. }
     ));
     assert!(matches!(
-        load_err("badcurve.json", &GOOD.replace("\"type\": \"circle\"", "\"type\": \"spline\"")),
+        load_err(
+            "wrongtype.json",
+            &GOOD.replace("\"translation\": [-20, 90, 25]", "\"translation\": \"up\"")
+        ),
+        PatternError::Format { .. }
+    ));
+    assert!(matches!(
+        load_err(
+            "badcurve.json",
+            &GOOD.replace("\"type\": \"circle\"", "\"type\": \"spline\"")
+        ),
         PatternError::Format { .. }
     ));
 }
@@ -450,48 +526,148 @@ fn malformed_json_reports_line_and_column() {
 #[test]
 fn validation_errors_name_the_panel_edge_or_stitch() {
     // loop not closed
-    let e = load_err("open.json", &GOOD.replacen("{\"endpoints\": [3, 0]}", "{\"endpoints\": [2, 0]}", 1));
-    assert!(matches!(e, PatternError::LoopNotClosed { ref panel, edge: 2, .. } if panel == "front"), "{e}");
+    let e = load_err(
+        "open.json",
+        &GOOD.replacen("{\"endpoints\": [3, 0]}", "{\"endpoints\": [2, 0]}", 1),
+    );
+    assert!(
+        matches!(e, PatternError::LoopNotClosed { ref panel, edge: 2, .. } if panel == "front"),
+        "{e}"
+    );
     // vertex index out of range
-    let e = load_err("vertex.json", &GOOD.replacen("{\"endpoints\": [3, 0]}", "{\"endpoints\": [3, 7]}", 1));
-    assert!(matches!(e, PatternError::VertexOutOfRange { index: 7, edge: 3, .. }), "{e}");
-    let e = load_err("negvertex.json", &GOOD.replacen("{\"endpoints\": [0, 1]}", "{\"endpoints\": [-1, 1]}", 1));
-    assert!(matches!(e, PatternError::VertexOutOfRange { index: -1, .. }), "{e}");
+    let e = load_err(
+        "vertex.json",
+        &GOOD.replacen("{\"endpoints\": [3, 0]}", "{\"endpoints\": [3, 7]}", 1),
+    );
+    assert!(
+        matches!(
+            e,
+            PatternError::VertexOutOfRange {
+                index: 7,
+                edge: 3,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    let e = load_err(
+        "negvertex.json",
+        &GOOD.replacen("{\"endpoints\": [0, 1]}", "{\"endpoints\": [-1, 1]}", 1),
+    );
+    assert!(
+        matches!(e, PatternError::VertexOutOfRange { index: -1, .. }),
+        "{e}"
+    );
     // unknown panel in a stitch
-    let e = load_err("panel.json", &GOOD.replace("{\"panel\": \"back\", \"edge\": 3}", "{\"panel\": \"sleeve\", \"edge\": 3}"));
-    assert!(matches!(e, PatternError::UnknownPanel { stitch: 0, ref panel, .. } if panel == "sleeve"), "{e}");
+    let e = load_err(
+        "panel.json",
+        &GOOD.replace(
+            "{\"panel\": \"back\", \"edge\": 3}",
+            "{\"panel\": \"sleeve\", \"edge\": 3}",
+        ),
+    );
+    assert!(
+        matches!(e, PatternError::UnknownPanel { stitch: 0, ref panel, .. } if panel == "sleeve"),
+        "{e}"
+    );
     // edge index out of range
-    let e = load_err("edge.json", &GOOD.replace("{\"panel\": \"back\", \"edge\": 3}", "{\"panel\": \"back\", \"edge\": 4}"));
-    assert!(matches!(e, PatternError::EdgeOutOfRange { stitch: 0, edge: 4, count: 4, .. }), "{e}");
+    let e = load_err(
+        "edge.json",
+        &GOOD.replace(
+            "{\"panel\": \"back\", \"edge\": 3}",
+            "{\"panel\": \"back\", \"edge\": 4}",
+        ),
+    );
+    assert!(
+        matches!(
+            e,
+            PatternError::EdgeOutOfRange {
+                stitch: 0,
+                edge: 4,
+                count: 4,
+                ..
+            }
+        ),
+        "{e}"
+    );
     // an edge in two stitches
-    let e = load_err("twice.json", &GOOD.replace("{\"panel\": \"back\", \"edge\": 1}", "{\"panel\": \"back\", \"edge\": 3}"));
-    assert!(matches!(e, PatternError::EdgeInTwoStitches { edge: 3, first: 0, second: 1, .. }), "{e}");
+    let e = load_err(
+        "twice.json",
+        &GOOD.replace(
+            "{\"panel\": \"back\", \"edge\": 1}",
+            "{\"panel\": \"back\", \"edge\": 3}",
+        ),
+    );
+    assert!(
+        matches!(
+            e,
+            PatternError::EdgeInTwoStitches {
+                edge: 3,
+                first: 0,
+                second: 1,
+                ..
+            }
+        ),
+        "{e}"
+    );
     // degenerate arc: radius 10 < half chord 20
     let e = load_err("arc.json", &GOOD.replace("[30, 0, 1]", "[10, 0, 1]"));
-    assert!(matches!(e, PatternError::DegenerateArc { edge: 2, .. }), "{e}");
+    assert!(
+        matches!(e, PatternError::DegenerateArc { edge: 2, .. }),
+        "{e}"
+    );
     // zero-length edge
-    let e = load_err("zero.json", &GOOD.replacen("[[0, 0], [40, 0], [40, 60], [0, 60]]", "[[0, 0], [0, 0], [40, 60], [0, 60]]", 1));
-    assert!(matches!(e, PatternError::ZeroLengthEdge { edge: 0, .. }), "{e}");
+    let e = load_err(
+        "zero.json",
+        &GOOD.replacen(
+            "[[0, 0], [40, 0], [40, 60], [0, 60]]",
+            "[[0, 0], [0, 0], [40, 60], [0, 60]]",
+            1,
+        ),
+    );
+    assert!(
+        matches!(e, PatternError::ZeroLengthEdge { edge: 0, .. }),
+        "{e}"
+    );
     // non-finite after unit conversion
-    let e = load_err("units.json", &GOOD.replace("\"units_in_meter\": 100", "\"units_in_meter\": 1e-320"));
+    let e = load_err(
+        "units.json",
+        &GOOD.replace("\"units_in_meter\": 100", "\"units_in_meter\": 1e-320"),
+    );
     assert!(matches!(e, PatternError::NonFinite { .. }), "{e}");
     let e = load_err("huge.json", &GOOD.replace("[40, 60]", "[1e999, 60]"));
-    assert!(matches!(e, PatternError::Json { .. } | PatternError::NonFinite { .. }), "{e}");
-    // self-intersecting outline
-    let e = load_err(
-        "bowtie.json",
-        &GOOD.replacen("[[0, 0], [40, 0], [40, 60], [0, 60]]", "[[0, 0], [40, 60], [40, 0], [0, 60]]", 1),
+    assert!(
+        matches!(
+            e,
+            PatternError::Json { .. } | PatternError::NonFinite { .. }
+        ),
+        "{e}"
     );
-    assert!(matches!(e, PatternError::Mesh { .. } | PatternError::DegenerateArc { .. }), "{e}");
+    // self-intersecting outline
+    let bowtie = r#"{"pattern": {"panels": {"p": {"vertices": [[0, 0], [40, 60], [40, 0], [0, 60]],
+        "edges": [{"endpoints": [0, 1]}, {"endpoints": [1, 2]}, {"endpoints": [2, 3]}, {"endpoints": [3, 0]}],
+        "translation": [0, 0, 0], "rotation": [0, 0, 0]}}, "stitches": []}, "properties": {"units_in_meter": 100}}"#;
+    let e = load_err("bowtie.json", bowtie);
+    assert!(
+        matches!(e, PatternError::Mesh { ref panel, .. } if panel == "p"),
+        "{e}"
+    );
     // missing file
-    let e = load_garment(Path::new("/nonexistent/x.json"), &reference_body_aabb(), &SimParams::default());
+    let e = load_garment(
+        Path::new("/nonexistent/x.json"),
+        &reference_body_aabb(),
+        &SimParams::default(),
+    );
     assert!(matches!(e, Err(PatternError::Io { .. })));
 }
 
 #[test]
 fn no_input_panics() {
     // Every prefix of a valid file and a few mutations: an error or a garment, never a panic.
-    let mut texts: Vec<String> = (0..GOOD.len()).step_by(7).map(|k| GOOD[..k].to_string()).collect();
+    let mut texts: Vec<String> = (0..GOOD.len())
+        .step_by(7)
+        .map(|k| GOOD[..k].to_string())
+        .collect();
     texts.push(GOOD.replace("100", "0"));
     texts.push(GOOD.replace("100", "-5"));
     texts.push(GOOD.replace("[30, 0, 1]", "[20, 1, 1]"));
@@ -505,6 +681,59 @@ fn no_input_panics() {
             .and_then(|p| build_garment(&p, &reference_body_aabb(), 0.02));
         if let Err(e) = r {
             assert!(e.to_string().contains(&format!("case{i}.json")));
+        }
+    }
+}
+
+/// Drape diagnostic (slow; run with `--ignored --nocapture`): the seam gap over time for the
+/// t-shirt on the MakeHuman male at 2 cm spacing.
+#[test]
+#[ignore]
+fn drape_closes_seams_diagnostic() {
+    let Some(data) = shared_data() else { return };
+    let params = SimParams {
+        particle_spacing_m: 0.02,
+        ..SimParams::default()
+    };
+    let body = tryon::scene::load_avatar(
+        &data.join("avatars/makehuman-male.glb"),
+        tryon::mesh::import::Units::M,
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+    .mesh;
+    let maps = tryon::bake::cpu::bake_cpu(&body, params.epsilon_m, params.map_size)
+        .unwrap_or_else(|e| panic!("{e:?}"));
+    let frames: usize = std::env::var("DRAPE_FRAMES").ok().and_then(|s| s.parse().ok()).unwrap_or(180);
+    let garment = std::env::var("DRAPE_GARMENT").unwrap_or_else(|_| "garments/tshirt.json".into());
+    let g = load_garment(&Path::new(env!("CARGO_MANIFEST_DIR")).join(&garment), &body.aabb(), &params)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let cloth = sew::garment_to_cloth(&g, &params);
+    let mut sim = tryon::sim::Simulation::new(cloth, maps, params.clone());
+    sim.weld = Some(sew::weld_close_seams);
+    for f in 0..frames {
+        let s = sim.step_frame();
+        if f % 20 == 0 || f + 1 == frames {
+            let c = &sim.cloth;
+            let mut gaps: Vec<(f32, [u32; 2])> = c
+                .seams
+                .iter()
+                .map(|&[a, b]| (c.pos[a as usize].distance(c.pos[b as usize]), [a, b]))
+                .collect();
+            gaps.sort_by(|x, y| y.0.total_cmp(&x.0));
+            let worst: Vec<String> = gaps
+                .iter()
+                .take(3)
+                .map(|(d, [a, b])| format!("{:.0}mm@{:?}-{:?}", d * 1e3, c.pos[*a as usize], c.pos[*b as usize]))
+                .collect();
+            println!(
+                "frame {f:4} particles {:5} seams left {:4} welded {:3} KE {:.3e} max speed {:.2} worst {}",
+                c.pos.len(),
+                c.seams.len(),
+                s.welded,
+                c.kinetic_energy(),
+                c.max_speed(),
+                worst.join(" ")
+            );
         }
     }
 }

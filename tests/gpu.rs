@@ -164,3 +164,107 @@ fn gpu_bake_timings_by_size() {
         assert!(maps.coverage(Side::Front) > 0.05);
     }
 }
+
+/// A fixed cloth: a 24 × 32 grid curved around the front of the torso and hips, with every
+/// seventh particle flagged as colliding.
+fn test_cloth() -> (Vec<Vec3>, Vec<[u32; 3]>, Vec<bool>) {
+    let (nx, ny) = (24u32, 32u32);
+    let mut pos = Vec::new();
+    for j in 0..ny {
+        for i in 0..nx {
+            let u = i as f32 / (nx - 1) as f32;
+            let v = j as f32 / (ny - 1) as f32;
+            let a = (u - 0.5) * 2.6; // angle around the body, radians
+            let y = 0.78 + 0.72 * v;
+            let r = 0.2 + 0.015 * (9.0 * v + 3.0 * u).sin();
+            pos.push(Vec3::new(r * a.sin(), y, 0.02 + 0.8 * r * a.cos()));
+        }
+    }
+    let mut tris = Vec::new();
+    for j in 0..ny - 1 {
+        for i in 0..nx - 1 {
+            let a = j * nx + i;
+            let (b, c, d) = (a + 1, a + nx, a + nx + 1);
+            tris.push([a, b, d]);
+            tris.push([a, d, c]);
+        }
+    }
+    let flags = (0..pos.len()).map(|k| k % 7 == 0).collect();
+    (pos, tris, flags)
+}
+
+/// Mean absolute channel difference and the % of pixels with a channel off by more than 24.
+fn image_diff(a: &image::RgbaImage, b: &image::RgbaImage) -> (f64, f64) {
+    let mut sum = 0u64;
+    let mut bad = 0usize;
+    for (pa, pb) in a.pixels().zip(b.pixels()) {
+        let d: Vec<i32> = (0..3).map(|k| (pa[k] as i32 - pb[k] as i32).abs()).collect();
+        sum += d.iter().sum::<i32>() as u64;
+        bad += (d.iter().copied().max().unwrap_or(0) > 24) as usize;
+    }
+    let n = (a.width() * a.height()) as f64;
+    (sum as f64 / (3.0 * n), 100.0 * bad as f64 / n)
+}
+
+#[test]
+fn scene_render_matches_golden_image() {
+    use tryon::gpu::render::{render_offscreen, ClothDraw, OrbitCamera, RenderOptions, Scene};
+    let Some(gpu) = test_gpu() else { return };
+    let body = test_body();
+    let (pos, tris, flags) = test_cloth();
+    let scene = Scene {
+        avatar: Some(&body),
+        cloth: Some(ClothDraw {
+            positions: &pos,
+            triangles: &tris,
+            colliding: &flags,
+        }),
+        options: RenderOptions {
+            wireframe: true,
+            particles: true,
+            point_radius_px: 1.5,
+            ..RenderOptions::default()
+        },
+    };
+    let camera = OrbitCamera {
+        yaw: 0.6,
+        pitch: 0.15,
+        distance: 3.2,
+        target: Vec3::new(0.0, 0.9, 0.0),
+        fov_y: 35f32.to_radians(),
+    };
+    let t0 = std::time::Instant::now();
+    let img = render_offscreen(gpu, &scene, &camera, 320, 240).expect("render");
+    eprintln!("offscreen 320x240 render: {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
+    // the picture has content: avatar skin, cloth front (blue) and back (orange) are visible
+    let count = |f: &dyn Fn(&image::Rgba<u8>) -> bool| img.pixels().filter(|p| f(p)).count();
+    let blue = count(&|p| p[2] as i32 > p[0] as i32 + 40);
+    let orange = count(&|p| p[0] as i32 > p[2] as i32 + 60 && p[1] > 60);
+    eprintln!("blue (cloth front) px {blue}, orange (cloth back) px {orange}");
+    let _ = img.save(std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("scene-last.png"));
+    assert!(blue > 500, "cloth front barely visible: {blue} px");
+    assert!(orange > 100, "cloth back barely visible: {orange} px");
+
+    let golden = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/scene.png");
+    if !golden.exists() {
+        img.save(&golden).expect("write golden");
+        panic!(
+            "golden image {} was missing: wrote it from this run. Look at it, commit it, \
+             and rerun the test.",
+            golden.display()
+        );
+    }
+    let want = image::open(&golden).expect("read golden").to_rgba8();
+    assert_eq!(want.dimensions(), img.dimensions(), "golden image size");
+    let (mean, pct) = image_diff(&img, &want);
+    eprintln!("golden diff: mean {mean:.3}/255, {pct:.3}% pixels off by > 24");
+    if mean > 2.0 || pct > 1.0 {
+        let actual = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("scene-actual.png");
+        let _ = img.save(&actual);
+        panic!(
+            "render differs from {}: mean {mean:.3}, {pct:.3}% pixels (actual: {})",
+            golden.display(),
+            actual.display()
+        );
+    }
+}

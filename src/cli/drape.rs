@@ -95,7 +95,7 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
         contact_distance_mm: acc.contact_distance_mm,
         max_seam_gap_mm: sim.cloth.max_seam_gap_m() as f64 * 1e3,
         contacts_last_frame: last.particles_in_contact,
-        degenerate_contacts: 0,
+        degenerate_contacts: sim.totals.degenerate,
         nan: sim.cloth.has_nan(),
         diverged,
         kinetic_energy_j: sim.cloth.kinetic_energy(),
@@ -110,7 +110,7 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
                 r.timing_ms.collision_per_step, r.timing_ms.cloth_per_step, path.display()
             );
         }
-        None => println!("{json}"),
+        None => super::print_stdout(&json)?,
     }
     if diverged {
         anyhow::bail!("the simulation diverged (see the report)");

@@ -2,6 +2,8 @@
 
 mod bake;
 mod drape;
+mod inspect;
+mod mannequin;
 mod scene_args;
 
 use clap::{Parser, Subcommand};
@@ -21,6 +23,10 @@ enum Command {
     Drape(drape::DrapeArgs),
     /// Bake the four body maps (front/back depth and normal) to PNG files.
     Bake(bake::BakeArgs),
+    /// Facts about an avatar mesh or a sewing pattern, as JSON.
+    Inspect(inspect::InspectArgs),
+    /// Generate the parametric default mannequin from measurements.
+    MakeMannequin(mannequin::MannequinArgs),
 }
 
 /// Runs the parsed command line.
@@ -29,5 +35,17 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         None => anyhow::bail!("the viewer is not built yet: use `tryon drape --help`"),
         Some(Command::Drape(a)) => drape::run(a),
         Some(Command::Bake(a)) => bake::run(a),
+        Some(Command::Inspect(a)) => inspect::run(a),
+        Some(Command::MakeMannequin(a)) => mannequin::run(a),
+    }
+}
+
+/// Writes `text` and a newline to stdout; a closed pipe (`| head`) ends quietly, not in a panic.
+pub fn print_stdout(text: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match writeln!(out, "{text}").and_then(|_| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        r => Ok(r?),
     }
 }

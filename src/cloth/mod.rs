@@ -11,6 +11,9 @@ pub use step::{stable_step, StepPlan};
 
 use glam::Vec3;
 
+/// Lightest particle mass as a fraction of the median particle mass (see `Cloth::from_mesh`).
+pub const MASS_FLOOR_OF_MEDIAN: f32 = 0.5;
+
 /// Cloth state and topology. Positions in metres, velocities in metres per second, masses in kg.
 #[derive(Debug, Clone, Default)]
 pub struct Cloth {
@@ -53,8 +56,14 @@ impl Cloth {
                 mass[i as usize] += m;
             }
         }
-        // isolated or degenerate vertices still need a finite mass
-        let floor = mass.iter().cloned().fold(0.0f32, f32::max).max(1e-9) * 1e-3;
+        // Light boundary and corner particles (a sixth of an interior one at a sharp corner)
+        // would set the explicit stability bound for the whole cloth; floor every mass at half
+        // the median, which adds a few per cent of mass along hems and speeds the step 2-3x.
+        // Isolated or degenerate vertices get a finite mass the same way.
+        let mut sorted: Vec<f32> = mass.iter().copied().filter(|m| *m > 0.0).collect();
+        sorted.sort_unstable_by(f32::total_cmp);
+        let median = sorted.get(sorted.len() / 2).copied().unwrap_or(1e-6);
+        let floor = MASS_FLOOR_OF_MEDIAN * median;
         for m in &mut mass {
             *m = m.max(floor);
         }

@@ -49,7 +49,7 @@ const GL5: [(f64, f64); 5] = [
     (0.230_765_344_947_158_5, 0.239_314_335_249_683_2),
     (0.5, 0.284_444_444_444_444_4),
     (0.769_234_655_052_841_5, 0.239_314_335_249_683_2),
-    (0.953_089_922_969_332_0, 0.118_463_442_528_094_5),
+    (0.953_089_922_969_332, 0.118_463_442_528_094_5),
 ];
 
 impl EdgeCurve {
@@ -107,7 +107,10 @@ impl EdgeCurve {
             }
             EdgeCurve::Cubic { p } => {
                 let s = 1.0 - t;
-                s * s * s * p[0] + 3.0 * s * s * t * p[1] + 3.0 * s * t * t * p[2] + t * t * t * p[3]
+                s * s * s * p[0]
+                    + 3.0 * s * s * t * p[1]
+                    + 3.0 * s * t * t * p[2]
+                    + t * t * t * p[3]
             }
             EdgeCurve::Arc {
                 center,
@@ -125,7 +128,9 @@ impl EdgeCurve {
             EdgeCurve::Quadratic { p } => 2.0 * (1.0 - t) * (p[1] - p[0]) + 2.0 * t * (p[2] - p[1]),
             EdgeCurve::Cubic { p } => {
                 let s = 1.0 - t;
-                3.0 * s * s * (p[1] - p[0]) + 6.0 * s * t * (p[2] - p[1]) + 3.0 * t * t * (p[3] - p[2])
+                3.0 * s * s * (p[1] - p[0])
+                    + 6.0 * s * t * (p[2] - p[1])
+                    + 3.0 * t * t * (p[3] - p[2])
             }
             EdgeCurve::Arc {
                 radius,
@@ -175,7 +180,8 @@ impl EdgeCurve {
             } => {
                 let (a0, a1) = (start_angle, start_angle + sweep);
                 0.5 * (radius * radius * sweep
-                    + radius * (center.x * (a1.sin() - a0.sin()) - center.y * (a1.cos() - a0.cos())))
+                    + radius
+                        * (center.x * (a1.sin() - a0.sin()) - center.y * (a1.cos() - a0.cos())))
             }
         }
     }
@@ -237,7 +243,11 @@ impl EdgeCurve {
                         j += 1;
                     }
                     let (c0, c1) = (cum[j], cum[j + 1]);
-                    let f = if c1 > c0 { (target - c0) / (c1 - c0) } else { 0.0 };
+                    let f = if c1 > c0 {
+                        (target - c0) / (c1 - c0)
+                    } else {
+                        0.0
+                    };
                     out.push((j as f64 + f) / m as f64);
                 }
                 out.push(1.0);
@@ -332,7 +342,11 @@ mod tests {
         );
         // start->end points -x, right side is +y.
         assert!((c.point(0.5) - DVec2::new(0.0, 1.0)).length() < 1e-12);
-        let line = EdgeCurve::new(DVec2::new(-1.0, 0.0), DVec2::new(1.0, 0.0), &Curvature::Straight);
+        let line = EdgeCurve::new(
+            DVec2::new(-1.0, 0.0),
+            DVec2::new(1.0, 0.0),
+            &Curvature::Straight,
+        );
         let a = loop_signed_area(&[c, line]);
         assert!((a - PI / 2.0).abs() < 1e-12, "{a}");
         assert!((c.length() - PI).abs() < 1e-12);

@@ -124,10 +124,16 @@ pub fn build_garment(
         what,
     };
     if !(spacing_m.is_finite() && spacing_m > 0.0) {
-        return Err(mesh_err("*", format!("invalid particle spacing {spacing_m} m")));
+        return Err(mesh_err(
+            "*",
+            format!("invalid particle spacing {spacing_m} m"),
+        ));
     }
     if pattern.panels.len() > u16::MAX as usize {
-        return Err(mesh_err("*", format!("too many panels ({})", pattern.panels.len())));
+        return Err(mesh_err(
+            "*",
+            format!("too many panels ({})", pattern.panels.len()),
+        ));
     }
     let spacing_u = spacing_m * u;
     let tol_u = CHORD_TOLERANCE_FRACTION * spacing_u;
@@ -136,7 +142,11 @@ pub fn build_garment(
     let curves: Vec<Vec<EdgeCurve>> = pattern.panels.iter().map(panel_curves).collect();
     let mut counts: Vec<Vec<usize>> = curves
         .iter()
-        .map(|cs| cs.iter().map(|c| c.segment_count(spacing_u, tol_u)).collect())
+        .map(|cs| {
+            cs.iter()
+                .map(|c| c.segment_count(spacing_u, tol_u))
+                .collect()
+        })
         .collect();
     for s in &pattern.stitches {
         let n = counts[s.a.panel][s.a.edge].max(counts[s.b.panel][s.b.edge]);
@@ -155,7 +165,10 @@ pub fn build_garment(
         let signed = curve::loop_signed_area(cs);
         let perimeter = curve::loop_length(cs);
         if !signed.is_finite() || signed.abs() <= 1e-9 * perimeter * perimeter {
-            return Err(mesh_err(&panel.name, "outline encloses no area".to_string()));
+            return Err(mesh_err(
+                &panel.name,
+                "outline encloses no area".to_string(),
+            ));
         }
         let winding = signed.signum();
         // Boundary samples (metres, panel frame) and per-edge local vertex ranges.

@@ -264,7 +264,10 @@ impl Pattern {
 
     /// Number of stitches whose two edges are in the same panel (darts).
     pub fn dart_count(&self) -> usize {
-        self.stitches.iter().filter(|s| s.a.panel == s.b.panel).count()
+        self.stitches
+            .iter()
+            .filter(|s| s.a.panel == s.b.panel)
+            .count()
     }
 }
 
@@ -398,14 +401,19 @@ impl Reader<'_> {
         match v {
             None | Some(Value::Null) => Ok(None),
             Some(Value::String(s)) => Ok(Some(s.clone())),
-            Some(other) => Err(self.fmt(at, format!("label must be a string, found {}", kind(other)))),
+            Some(other) => {
+                Err(self.fmt(at, format!("label must be a string, found {}", kind(other))))
+            }
         }
     }
 
     fn pattern(&self, root: &Value, name: &str) -> Result<Pattern, PatternError> {
-        let root_obj = root
-            .as_object()
-            .ok_or_else(|| self.fmt("top level", format!("expected an object, found {}", kind(root))))?;
+        let root_obj = root.as_object().ok_or_else(|| {
+            self.fmt(
+                "top level",
+                format!("expected an object, found {}", kind(root)),
+            )
+        })?;
         let props = root_obj.get("properties");
         let units_in_meter = match props.and_then(|p| p.get("units_in_meter")) {
             None | Some(Value::Null) => 100.0,
@@ -418,7 +426,10 @@ impl Reader<'_> {
                     at: "properties.units_in_meter (1/units is infinite)".to_string(),
                 }
             } else {
-                self.fmt("properties.units_in_meter", format!("must be positive, found {units_in_meter}"))
+                self.fmt(
+                    "properties.units_in_meter",
+                    format!("must be positive, found {units_in_meter}"),
+                )
             });
         }
         let absolute = match props.and_then(|p| p.get("curvature_coords")) {
@@ -483,9 +494,12 @@ impl Reader<'_> {
         let mut used: HashMap<EdgeRef, usize> = HashMap::new();
         for (si, s) in stitches_v.iter().enumerate() {
             let at = format!("pattern.stitches[{si}]");
-            let arr = s
-                .as_array()
-                .ok_or_else(|| self.fmt(&at, format!("expected an array of two edges, found {}", kind(s))))?;
+            let arr = s.as_array().ok_or_else(|| {
+                self.fmt(
+                    &at,
+                    format!("expected an array of two edges, found {}", kind(s)),
+                )
+            })?;
             if arr.len() < 2 || arr.len() > 3 {
                 return Err(self.fmt(
                     &at,
@@ -594,7 +608,10 @@ impl Reader<'_> {
         if edges_v.len() < 2 {
             return Err(self.fmt(
                 format!("{at}.edges"),
-                format!("a panel needs at least 2 edges to enclose an area, found {}", edges_v.len()),
+                format!(
+                    "a panel needs at least 2 edges to enclose an area, found {}",
+                    edges_v.len()
+                ),
             ));
         }
         let mut edges = Vec::with_capacity(edges_v.len());
@@ -696,13 +713,21 @@ impl Reader<'_> {
         match ty {
             "quadratic" => {
                 if params.len() != 1 {
-                    return Err(self.fmt(&pat, format!("quadratic needs 1 control point, found {}", params.len())));
+                    return Err(self.fmt(
+                        &pat,
+                        format!("quadratic needs 1 control point, found {}", params.len()),
+                    ));
                 }
-                Ok(Curvature::Quadratic(self.nums::<2>(&params[0], &format!("{pat}[0]"))?))
+                Ok(Curvature::Quadratic(
+                    self.nums::<2>(&params[0], &format!("{pat}[0]"))?,
+                ))
             }
             "cubic" => {
                 if params.len() != 2 {
-                    return Err(self.fmt(&pat, format!("cubic needs 2 control points, found {}", params.len())));
+                    return Err(self.fmt(
+                        &pat,
+                        format!("cubic needs 2 control points, found {}", params.len()),
+                    ));
                 }
                 Ok(Curvature::Cubic(
                     self.nums::<2>(&params[0], &format!("{pat}[0]"))?,
@@ -711,7 +736,13 @@ impl Reader<'_> {
             }
             "circle" => {
                 if params.len() != 3 {
-                    return Err(self.fmt(&pat, format!("circle needs [radius, large_arc, right], found {} values", params.len())));
+                    return Err(self.fmt(
+                        &pat,
+                        format!(
+                            "circle needs [radius, large_arc, right], found {} values",
+                            params.len()
+                        ),
+                    ));
                 }
                 let radius = self.num(&params[0], &format!("{pat}[0]"))?;
                 let flag = |k: usize| -> Result<bool, PatternError> {
@@ -726,7 +757,10 @@ impl Reader<'_> {
                     right: flag(2)?,
                 })
             }
-            other => Err(self.fmt(at, format!("unknown curvature type \"{other}\" (expected quadratic, cubic or circle)"))),
+            other => Err(self.fmt(
+                at,
+                format!("unknown curvature type \"{other}\" (expected quadratic, cubic or circle)"),
+            )),
         }
     }
 }

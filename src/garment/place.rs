@@ -53,7 +53,11 @@ pub fn place_point(p: glam::DVec2, rotation: &DMat3, translation: DVec3) -> DVec
 ///    `(centre x, min y, min z)`.
 ///
 /// An invalid box (empty, NaN, zero height) skips step 3.
-pub fn fit_to_body(points_pattern_units: &[DVec3], units_in_meter: f64, body_aabb: &Aabb) -> Vec<Vec3> {
+pub fn fit_to_body(
+    points_pattern_units: &[DVec3],
+    units_in_meter: f64,
+    body_aabb: &Aabb,
+) -> Vec<Vec3> {
     let to_m = if units_in_meter.is_finite() && units_in_meter > 0.0 {
         1.0 / units_in_meter
     } else {

@@ -12,8 +12,8 @@
 //! meeting at one vertex (collar corners, crotch points) merge through a union-find.
 
 use super::pattern::Pattern;
-use super::PanelInfo;
 use super::Garment;
+use super::PanelInfo;
 use crate::cloth::{Cloth, Spring};
 use crate::params::SimParams;
 use glam::Vec3;
@@ -28,14 +28,20 @@ pub fn seam_pairs(pattern: &Pattern, panels: &[PanelInfo]) -> Vec<[u32; 2]> {
         let (Some(pa), Some(pb)) = (panels.get(s.a.panel), panels.get(s.b.panel)) else {
             continue;
         };
-        let (Some(va), Some(vb)) = (pa.edge_vertices.get(s.a.edge), pb.edge_vertices.get(s.b.edge))
-        else {
+        let (Some(va), Some(vb)) = (
+            pa.edge_vertices.get(s.a.edge),
+            pb.edge_vertices.get(s.b.edge),
+        ) else {
             continue;
         };
         let n = va.len().min(vb.len());
         for i in 0..n {
             let a = va[i];
-            let b = if s.right_wrong { vb[i] } else { vb[vb.len() - 1 - i] };
+            let b = if s.right_wrong {
+                vb[i]
+            } else {
+                vb[vb.len() - 1 - i]
+            };
             if a != b && seen.insert((a.min(b), a.max(b))) {
                 out.push([a, b]);
             }
@@ -48,7 +54,13 @@ pub fn seam_pairs(pattern: &Pattern, panels: &[PanelInfo]) -> Vec<[u32; 2]> {
 pub fn max_seam_gap_mm(positions: &[Vec3], seams: &[[u32; 2]]) -> f32 {
     seams
         .iter()
-        .filter_map(|&[a, b]| Some(positions.get(a as usize)?.distance(*positions.get(b as usize)?)))
+        .filter_map(|&[a, b]| {
+            Some(
+                positions
+                    .get(a as usize)?
+                    .distance(*positions.get(b as usize)?),
+            )
+        })
         .fold(0.0, f32::max)
         * 1000.0
 }
@@ -56,7 +68,11 @@ pub fn max_seam_gap_mm(positions: &[Vec3], seams: &[[u32; 2]]) -> f32 {
 /// Builds the cloth for a garment: springs at the flat-pattern rest lengths, masses from
 /// `params.density_kg_per_m2`, seam pairs and UVs copied.
 pub fn garment_to_cloth(g: &Garment, params: &SimParams) -> Cloth {
-    let mut c = Cloth::from_mesh(g.positions.clone(), g.triangles.clone(), params.density_kg_per_m2);
+    let mut c = Cloth::from_mesh(
+        g.positions.clone(),
+        g.triangles.clone(),
+        params.density_kg_per_m2,
+    );
     c.seams = g.seams.clone();
     c.uvs = g.uvs.clone();
     c
@@ -146,8 +162,8 @@ fn merge_particles(cloth: &mut Cloth, dsu: &mut Dsu) {
         Vec::new()
     };
     let mut uv_set = vec![false; if uvs.is_empty() { 0 } else { m }];
-    for i in 0..n {
-        let j = remap[i] as usize;
+    for (i, &j) in remap.iter().enumerate() {
+        let j = j as usize;
         let w = cloth.mass.get(i).copied().unwrap_or(1.0).max(1e-12);
         mass[j] += w;
         pos[j] += w * cloth.pos[i];
@@ -167,9 +183,9 @@ fn merge_particles(cloth: &mut Cloth, dsu: &mut Dsu) {
         vel[j] /= w;
     }
     // A merged pinned particle stays where the pinned one was.
-    for i in 0..n {
+    for (i, &j) in remap.iter().enumerate() {
         if cloth.pinned.get(i).copied().unwrap_or(false) {
-            let j = remap[i] as usize;
+            let j = j as usize;
             pos[j] = cloth.pos[i];
             prev[j] = cloth.prev.get(i).copied().unwrap_or(cloth.pos[i]);
             vel[j] = Vec3::ZERO;
@@ -227,7 +243,11 @@ fn merge_particles(cloth: &mut Cloth, dsu: &mut Dsu) {
         };
         let r = unfolded_distance(len(a, b), len(a, o1), len(b, o1), len(a, o2), len(b, o2));
         if r.is_finite() && r > 0.0 {
-            bend.push(Spring { i: key.0, j: key.1, rest_m: r });
+            bend.push(Spring {
+                i: key.0,
+                j: key.1,
+                rest_m: r,
+            });
             have.insert(key);
         }
     }
@@ -346,7 +366,11 @@ mod tests {
 
     #[test]
     fn three_seams_at_one_corner_become_one_particle() {
-        let pos = vec![Vec3::ZERO, Vec3::new(0.001, 0.0, 0.0), Vec3::new(0.0, 0.001, 0.0)];
+        let pos = vec![
+            Vec3::ZERO,
+            Vec3::new(0.001, 0.0, 0.0),
+            Vec3::new(0.0, 0.001, 0.0),
+        ];
         let mut c = Cloth::from_mesh(pos, vec![], 0.15);
         c.seams = vec![[0, 1], [1, 2], [2, 0]];
         let n = weld_close_seams(&mut c, &SimParams::default());

@@ -299,25 +299,29 @@ impl GpuBaker {
 
 /// Converts framebuffer-order readbacks (row 0 on top) into a map side (row 0 at the bottom).
 fn fill_side(out: &mut SideMaps, size: u32, normals_f16: &[u8], depth_f32: &[u8]) {
+    use rayon::prelude::*;
     let n = size as usize;
-    for fb_row in 0..n {
-        let map_row = n - 1 - fb_row;
-        for x in 0..n {
-            let src = fb_row * n + x;
-            let dst = map_row * n + x;
-            let d4 = &depth_f32[src * 4..src * 4 + 4];
-            let z = f32::from_le_bytes([d4[0], d4[1], d4[2], d4[3]]);
-            if z < FAR {
-                let c = &normals_f16[src * 8..src * 8 + 8];
-                let h = |k: usize| f16_to_f32(u16::from_le_bytes([c[2 * k], c[2 * k + 1]]));
-                out.depth[dst] = z;
-                out.normal[dst] = encode_normal(Vec3::new(h(0), h(1), h(2)));
-            } else {
-                out.depth[dst] = FAR;
-                out.normal[dst] = [0, 0];
+    out.depth
+        .par_chunks_mut(n)
+        .zip(out.normal.par_chunks_mut(n))
+        .enumerate()
+        .for_each(|(map_row, (depth_row, normal_row))| {
+            let fb_row = n - 1 - map_row;
+            for x in 0..n {
+                let src = fb_row * n + x;
+                let d4 = &depth_f32[src * 4..src * 4 + 4];
+                let z = f32::from_le_bytes([d4[0], d4[1], d4[2], d4[3]]);
+                if z < FAR {
+                    let c = &normals_f16[src * 8..src * 8 + 8];
+                    let h = |k: usize| f16_to_f32(u16::from_le_bytes([c[2 * k], c[2 * k + 1]]));
+                    depth_row[x] = z;
+                    normal_row[x] = encode_normal(Vec3::new(h(0), h(1), h(2)));
+                } else {
+                    depth_row[x] = FAR;
+                    normal_row[x] = [0, 0];
+                }
             }
-        }
-    }
+        });
 }
 
 /// IEEE half to single precision (no `half` crate needed for one readback).

@@ -17,8 +17,6 @@ pub struct ExactBody {
 
 /// One node of the winding-number tree: a cluster of triangles with its dipole.
 struct Node {
-    min: Vec3,
-    max: Vec3,
     /// Area-weighted normal sum (the cluster's dipole moment), square metres.
     area_normal: Vec3,
     /// Area-weighted centroid, metres.
@@ -54,7 +52,7 @@ impl ExactBody {
             .collect();
         let mut order: Vec<u32> = (0..tris.len() as u32).collect();
         let mut nodes = Vec::with_capacity(2 * tris.len() / LEAF + 2);
-        nodes.push(Node { min: Vec3::ZERO, max: Vec3::ZERO, area_normal: Vec3::ZERO, centroid: Vec3::ZERO, radius: 0.0, first: 0, count: 0 });
+        nodes.push(Node { area_normal: Vec3::ZERO, centroid: Vec3::ZERO, radius: 0.0, first: 0, count: 0 });
         build(&tris, &mut order, &mut nodes, 0, 0, tris.len());
         let verts: Vec<parry3d::math::Vector> = mesh
             .positions
@@ -147,7 +145,7 @@ fn build(tris: &[[Vec3; 3]], order: &mut [u32], nodes: &mut Vec<Node>, at: usize
             radius = radius.max(v.distance(centroid));
         }
     }
-    nodes[at] = Node { min, max, area_normal, centroid, radius, first: lo as u32, count: (hi - lo) as u32 };
+    nodes[at] = Node { area_normal, centroid, radius, first: lo as u32, count: (hi - lo) as u32 };
     if hi - lo <= LEAF {
         return;
     }
@@ -160,7 +158,7 @@ fn build(tris: &[[Vec3; 3]], order: &mut [u32], nodes: &mut Vec<Node>, at: usize
     order[lo..hi].select_nth_unstable_by(mid - lo, |x, y| key(x).total_cmp(&key(y)));
     let first = nodes.len();
     for _ in 0..2 {
-        nodes.push(Node { min, max, area_normal: Vec3::ZERO, centroid, radius: 0.0, first: 0, count: 0 });
+        nodes.push(Node { area_normal: Vec3::ZERO, centroid, radius: 0.0, first: 0, count: 0 });
     }
     nodes[at].first = first as u32;
     nodes[at].count = 0;

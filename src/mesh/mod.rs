@@ -165,3 +165,4 @@ impl TriMesh {
 
 pub mod import;
 pub mod topology;
+pub mod gltf_write;

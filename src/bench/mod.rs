@@ -1,0 +1,151 @@
+//! `tryon bench`: run time against error of the image-space collision methods (continuous, the
+//! paper; discrete, Vassilev) and an exact mesh reference, on query sets recorded from real
+//! drapes, beside the paper's Tables 1 and 2 (issue #7).
+//!
+//! - [`exact_ref`]: the exact continuous segment-against-mesh reference (the paper's RAPID row);
+//! - [`queries`]: the benchmark scenes, a drape driver that mirrors `Simulation::step_frame`
+//!   for any [`Method`], and the recorded `(P', P)` query sets;
+//! - [`run`]: the measurements, `results.csv` and `results.md`;
+//! - [`plot`]: the PNG plots (drawn with `image`, text with the bundled Hack font).
+
+pub mod exact_ref;
+pub mod plot;
+pub mod queries;
+pub mod run;
+
+pub use exact_ref::ExactRef;
+pub use run::{run_bench, BenchConfig, BenchResults, Row};
+
+use crate::collide::{response, BodyMaps, CollisionStats, ContactKind, Detection};
+use crate::params::CollisionMode;
+use glam::Vec3;
+
+/// A collision method the benchmark compares.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// The paper's continuous image-space detection (modified DDA).
+    Continuous,
+    /// Vassilev et al.'s non-continuous image-space detection (back to P').
+    Discrete,
+    /// The exact mesh reference of [`exact_ref`].
+    Exact,
+}
+
+impl Method {
+    /// All methods, in table order.
+    pub const ALL: [Method; 3] = [Method::Continuous, Method::Discrete, Method::Exact];
+
+    /// Name in the CSV (`continuous`, `discrete`, `exact`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Continuous => "continuous",
+            Method::Discrete => "discrete",
+            Method::Exact => "exact",
+        }
+    }
+
+    /// The image-space mode, None for the exact reference.
+    pub fn mode(self) -> Option<CollisionMode> {
+        match self {
+            Method::Continuous => Some(CollisionMode::Continuous),
+            Method::Discrete => Some(CollisionMode::Discrete),
+            Method::Exact => None,
+        }
+    }
+}
+
+/// A collider that answers the query `(P', P) → Detection` (all three methods share it).
+pub enum Collider<'a> {
+    /// Image-space detection on baked maps.
+    Image(&'a BodyMaps, CollisionMode),
+    /// The exact reference.
+    Exact(&'a ExactRef),
+}
+
+impl Collider<'_> {
+    /// Detection for a particle that moved from `prev` to `p`.
+    #[inline]
+    pub fn detect(&self, prev: Vec3, p: Vec3) -> Detection {
+        match self {
+            Collider::Image(maps, mode) => crate::collide::detect(maps, *mode, prev, p),
+            Collider::Exact(e) => e.detect(prev, p),
+        }
+    }
+
+    /// Detection and Eq. (5) response on every free particle: `collide::collide_particles` for
+    /// the image-space methods (the production code path), the same loop around
+    /// [`ExactRef::detect`] for the exact reference.
+    #[allow(clippy::too_many_arguments)]
+    pub fn collide(
+        &self,
+        friction: f32,
+        restitution: f32,
+        prev: &[Vec3],
+        pos: &mut [Vec3],
+        vel: &mut [Vec3],
+        pinned: &[bool],
+        in_contact: &mut [bool],
+    ) -> CollisionStats {
+        match self {
+            Collider::Image(maps, mode) => crate::collide::collide_particles(
+                maps,
+                *mode,
+                friction,
+                restitution,
+                prev,
+                pos,
+                vel,
+                pinned,
+                in_contact,
+            ),
+            Collider::Exact(e) => collide_exact(
+                e,
+                false,
+                friction,
+                restitution,
+                prev,
+                pos,
+                vel,
+                pinned,
+                in_contact,
+            ),
+        }
+    }
+}
+
+/// The exact counterpart of `collide::collide_particles`. With `swept_only` the winding number
+/// is skipped ([`ExactRef::detect_swept_only`], for the exact drape driver).
+#[allow(clippy::too_many_arguments)]
+pub fn collide_exact(
+    e: &ExactRef,
+    swept_only: bool,
+    friction: f32,
+    restitution: f32,
+    prev: &[Vec3],
+    pos: &mut [Vec3],
+    vel: &mut [Vec3],
+    pinned: &[bool],
+    in_contact: &mut [bool],
+) -> CollisionStats {
+    let mut stats = CollisionStats::default();
+    for i in 0..pos.len() {
+        if pinned[i] || !e.aabb.contains(pos[i]) {
+            continue;
+        }
+        let d = if swept_only {
+            e.detect_swept_only(prev[i], pos[i])
+        } else {
+            e.detect(prev[i], pos[i])
+        };
+        if let Detection::Inside(c) = d {
+            pos[i] = c.point;
+            vel[i] = response::respond(vel[i], c.normal, friction, restitution);
+            in_contact[i] = true;
+            stats.contacts += 1;
+            if c.kind == ContactKind::NearestZ {
+                stats.degenerate += 1;
+            }
+        }
+    }
+    stats
+}

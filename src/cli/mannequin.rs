@@ -1,0 +1,57 @@
+//! `tryon make-mannequin`: our parametric default body from a few measurements, as GLB.
+
+use std::path::PathBuf;
+use tryon::body::mannequin::{make_mannequin_glb, Measurements};
+
+/// Options of `tryon make-mannequin` (girths and lengths in metres; defaults: an average adult).
+#[derive(Debug, clap::Args)]
+pub struct MannequinArgs {
+    /// Standing height, metres.
+    #[arg(long)]
+    height: Option<f32>,
+    /// Chest (bust) girth, metres.
+    #[arg(long)]
+    chest: Option<f32>,
+    /// Waist girth, metres.
+    #[arg(long)]
+    waist: Option<f32>,
+    /// Hip girth, metres.
+    #[arg(long)]
+    hips: Option<f32>,
+    /// Shoulder width, metres.
+    #[arg(long)]
+    shoulder_width: Option<f32>,
+    /// Inseam (crotch height), metres.
+    #[arg(long)]
+    inseam: Option<f32>,
+    /// Arm length, shoulder to wrist, metres.
+    #[arg(long)]
+    arm_length: Option<f32>,
+    /// Output .glb file.
+    #[arg(long, default_value = "assets/mannequin.glb")]
+    out: PathBuf,
+}
+
+/// Runs `tryon make-mannequin`.
+pub fn run(a: MannequinArgs) -> anyhow::Result<()> {
+    let d = Measurements::default();
+    let m = Measurements {
+        height_m: a.height.unwrap_or(d.height_m),
+        chest_m: a.chest.unwrap_or(d.chest_m),
+        waist_m: a.waist.unwrap_or(d.waist_m),
+        hips_m: a.hips.unwrap_or(d.hips_m),
+        shoulder_width_m: a.shoulder_width.unwrap_or(d.shoulder_width_m),
+        inseam_m: a.inseam.unwrap_or(d.inseam_m),
+        arm_length_m: a.arm_length.unwrap_or(d.arm_length_m),
+    };
+    let mesh = make_mannequin_glb(&m, &a.out).map_err(|e| anyhow::anyhow!("{}: {e}", a.out.display()))?;
+    let g = tryon::body::measure::body_girths(&mesh);
+    eprintln!(
+        "tryon: wrote {} ({} vertices, {} triangles); measured {:?}",
+        a.out.display(),
+        mesh.positions.len(),
+        mesh.triangles.len(),
+        g
+    );
+    Ok(())
+}
