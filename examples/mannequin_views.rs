@@ -15,12 +15,13 @@ use tryon::TriMesh;
 /// Orthographic shaded render looking along `view` (front: -Z, side: -X), `px_h` pixels tall.
 fn render(mesh: &TriMesh, side: bool, px_h: u32, path: &Path) {
     let b = mesh.aabb().padded(0.02);
-    let (u_of, w_of) = if side {
-        (|p: Vec3| p.z, |p: Vec3| p.x)
+    let u_of = |p: Vec3| if side { p.z } else { p.x };
+    let w_of = |p: Vec3| if side { p.x } else { p.z };
+    let (umin, umax) = if side {
+        (b.min.z, b.max.z)
     } else {
-        (|p: Vec3| p.x, |p: Vec3| p.z)
+        (b.min.x, b.max.x)
     };
-    let (umin, umax) = if side { (b.min.z, b.max.z) } else { (b.min.x, b.max.x) };
     let scale = px_h as f32 / b.size().y;
     let w = ((umax - umin) * scale).ceil() as u32;
     let h = px_h;
@@ -71,6 +72,28 @@ fn describe(name: &str, mesh: &TriMesh) {
     let g = body_girths(mesh);
     println!("{name}: {}", serde_json::to_string(&f).unwrap());
     println!("{name}: girths {}", serde_json::to_string(&g).unwrap());
+    let h = f.height_m;
+    for frac in [0.45, 0.48, 0.52, 0.56, 0.615, 0.67, 0.72, 0.76, 0.80, 0.83] {
+        let loops = tryon::body::measure::slice_loops(mesh, f.bbox_min_m[1] + frac * h);
+        let desc: Vec<String> = loops
+            .iter()
+            .filter(|l| l.area_m2 > 0.002)
+            .map(|l| {
+                let (mut x0, mut x1, mut z0, mut z1) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
+                for p in &l.points {
+                    x0 = x0.min(p[0]);
+                    x1 = x1.max(p[0]);
+                    z0 = z0.min(p[1]);
+                    z1 = z1.max(p[1]);
+                }
+                format!(
+                    "[x {x0:.3}..{x1:.3} z {z0:.3}..{z1:.3} P {:.3}]",
+                    l.perimeter_m
+                )
+            })
+            .collect();
+        println!("  {frac:.3}: {}", desc.join(" "));
+    }
 }
 
 fn main() {
@@ -87,7 +110,11 @@ fn main() {
     }
     std::fs::create_dir_all(&out).expect("out dir");
     for f in &files {
-        let units = if f.to_string_lossy().contains("-dm") { Units::Dm } else { Units::M };
+        let units = if f.to_string_lossy().contains("-dm") {
+            Units::Dm
+        } else {
+            Units::M
+        };
         let l = load_mesh(f, units).unwrap_or_else(|e| panic!("{e}"));
         let stem = f.file_stem().unwrap().to_string_lossy().to_string();
         describe(&stem, &l.mesh);

@@ -52,8 +52,8 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) ve
     let sky = vec3<f32>(0.62, 0.68, 0.78);
     let ground = vec3<f32>(0.30, 0.27, 0.25);
     let hemi = mix(ground, sky, 0.5 * n.y + 0.5);
-    let fill = 0.22 * max(dot(n, v), 0.0);
+    let fill = 0.15 * max(dot(n, v), 0.0);
     let rim = 0.08 * pow(1.0 - max(dot(n, v), 0.0), 3.0);
-    let c = base * (0.55 * hemi + 0.62 * key + fill) + vec3<f32>(rim);
+    let c = base * (0.5 * hemi + 0.55 * key + fill) + vec3<f32>(rim);
     return vec4<f32>(c, 1.0);
 }

@@ -13,6 +13,7 @@ pub mod params;
 pub mod report;
 pub mod scene;
 pub mod sim;
+pub mod stress;
 
 pub use mesh::{Aabb, TriMesh};
 pub use params::{CollisionMode, SimParams};
@@ -20,3 +21,5 @@ pub mod garment;
 #[cfg(feature = "viewer")]
 pub mod gpu;
 pub mod bench;
+#[cfg(feature = "viewer")]
+pub mod app;

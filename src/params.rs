@@ -54,6 +54,10 @@ pub struct SimParams {
     pub friction: f32,
     /// Restitution coefficient C_res of Eq. (5), 0..1. Default: 0.0.
     pub restitution: f32,
+    /// Continuous mode: after the contact, keep the tangential part of the remaining motion
+    /// (scaled by 1 - friction) so cloth can slide on the pixel-staircase surface. Off gives the
+    /// paper's pure `P ← C_p`. Default: true.
+    pub slide: bool,
     /// Stretch spring stiffness (tension only), newtons per metre of elongation. Default: 60.
     pub stretch_stiffness_n_per_m: f32,
     /// Bend spring stiffness (compression only), newtons per metre. Default: 1.
@@ -93,6 +97,7 @@ impl Default for SimParams {
             epsilon_m: 0.005,
             friction: 0.3,
             restitution: 0.0,
+            slide: true,
             stretch_stiffness_n_per_m: 60.0,
             bend_stiffness_n_per_m: 1.0,
             spring_damping_ratio: 0.2,
@@ -175,6 +180,7 @@ impl SimParams {
             epsilon_m: c(self.epsilon_m, d.epsilon_m, 0.0, 0.1),
             friction: c(self.friction, d.friction, 0.0, 1.0),
             restitution: c(self.restitution, d.restitution, 0.0, 1.0),
+            slide: self.slide,
             stretch_stiffness_n_per_m: c(self.stretch_stiffness_n_per_m, d.stretch_stiffness_n_per_m, 0.0, 1e5),
             bend_stiffness_n_per_m: c(self.bend_stiffness_n_per_m, d.bend_stiffness_n_per_m, 0.0, 1e5),
             spring_damping_ratio: c(self.spring_damping_ratio, d.spring_damping_ratio, 0.0, 1.0),

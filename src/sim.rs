@@ -151,6 +151,7 @@ impl Simulation {
                 p.collision,
                 p.friction,
                 p.restitution,
+                p.slide,
                 &c.prev,
                 &mut c.pos,
                 &mut c.vel,

@@ -703,10 +703,17 @@ fn drape_closes_seams_diagnostic() {
     .mesh;
     let maps = tryon::bake::cpu::bake_cpu(&body, params.epsilon_m, params.map_size)
         .unwrap_or_else(|e| panic!("{e:?}"));
-    let frames: usize = std::env::var("DRAPE_FRAMES").ok().and_then(|s| s.parse().ok()).unwrap_or(180);
+    let frames: usize = std::env::var("DRAPE_FRAMES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(180);
     let garment = std::env::var("DRAPE_GARMENT").unwrap_or_else(|_| "garments/tshirt.json".into());
-    let g = load_garment(&Path::new(env!("CARGO_MANIFEST_DIR")).join(&garment), &body.aabb(), &params)
-        .unwrap_or_else(|e| panic!("{e}"));
+    let g = load_garment(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join(&garment),
+        &body.aabb(),
+        &params,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
     let cloth = sew::garment_to_cloth(&g, &params);
     let mut sim = tryon::sim::Simulation::new(cloth, maps, params.clone());
     sim.weld = Some(sew::weld_close_seams);
@@ -723,7 +730,14 @@ fn drape_closes_seams_diagnostic() {
             let worst: Vec<String> = gaps
                 .iter()
                 .take(3)
-                .map(|(d, [a, b])| format!("{:.0}mm@{:?}-{:?}", d * 1e3, c.pos[*a as usize], c.pos[*b as usize]))
+                .map(|(d, [a, b])| {
+                    format!(
+                        "{:.0}mm@{:?}-{:?}",
+                        d * 1e3,
+                        c.pos[*a as usize],
+                        c.pos[*b as usize]
+                    )
+                })
                 .collect();
             println!(
                 "frame {f:4} particles {:5} seams left {:4} welded {:3} KE {:.3e} max speed {:.2} worst {}",

@@ -26,14 +26,50 @@ fn test_body() -> TriMesh {
     let s = uv_sphere(Vec3::ZERO, 1.0, 24, 48);
     let mut b = TriMesh::default();
     let id = Quat::IDENTITY;
-    add_part(&mut b, &s, Vec3::new(0.17, 0.28, 0.11), id, Vec3::new(0.0, 1.25, 0.0));
-    add_part(&mut b, &s, Vec3::new(0.16, 0.14, 0.11), id, Vec3::new(0.0, 0.95, 0.0));
-    add_part(&mut b, &s, Vec3::new(0.09, 0.115, 0.1), id, Vec3::new(0.0, 1.63, 0.01));
-    add_part(&mut b, &s, Vec3::new(0.05, 0.08, 0.05), id, Vec3::new(0.0, 1.5, 0.0));
+    add_part(
+        &mut b,
+        &s,
+        Vec3::new(0.17, 0.28, 0.11),
+        id,
+        Vec3::new(0.0, 1.25, 0.0),
+    );
+    add_part(
+        &mut b,
+        &s,
+        Vec3::new(0.16, 0.14, 0.11),
+        id,
+        Vec3::new(0.0, 0.95, 0.0),
+    );
+    add_part(
+        &mut b,
+        &s,
+        Vec3::new(0.09, 0.115, 0.1),
+        id,
+        Vec3::new(0.0, 1.63, 0.01),
+    );
+    add_part(
+        &mut b,
+        &s,
+        Vec3::new(0.05, 0.08, 0.05),
+        id,
+        Vec3::new(0.0, 1.5, 0.0),
+    );
     for side in [-1.0f32, 1.0] {
         let arm = Quat::from_rotation_z(side * 0.25);
-        add_part(&mut b, &s, Vec3::new(0.045, 0.33, 0.05), arm, Vec3::new(side * 0.26, 1.18, 0.0));
-        add_part(&mut b, &s, Vec3::new(0.075, 0.45, 0.08), id, Vec3::new(side * 0.085, 0.45, 0.0));
+        add_part(
+            &mut b,
+            &s,
+            Vec3::new(0.045, 0.33, 0.05),
+            arm,
+            Vec3::new(side * 0.26, 1.18, 0.0),
+        );
+        add_part(
+            &mut b,
+            &s,
+            Vec3::new(0.075, 0.45, 0.08),
+            id,
+            Vec3::new(side * 0.085, 0.45, 0.0),
+        );
     }
     b.compute_normals();
     b
@@ -120,9 +156,18 @@ fn gpu_bake_matches_cpu_bake() {
                 (t2 - t1).as_secs_f64() * 1e3,
             );
             assert!(a.covered_cpu > 0);
-            assert!(depth_pct >= 99.5, "{name} {size}: depth agreement {depth_pct}%");
-            assert!(normal_pct >= 99.5, "{name} {size}: normal agreement {normal_pct}%");
-            assert!(mismatch_pct <= 0.5, "{name} {size}: coverage mismatch {mismatch_pct}%");
+            assert!(
+                depth_pct >= 99.5,
+                "{name} {size}: depth agreement {depth_pct}%"
+            );
+            assert!(
+                normal_pct >= 99.5,
+                "{name} {size}: normal agreement {normal_pct}%"
+            );
+            assert!(
+                mismatch_pct <= 0.5,
+                "{name} {size}: coverage mismatch {mismatch_pct}%"
+            );
         }
     }
 }
@@ -131,8 +176,14 @@ fn gpu_bake_matches_cpu_bake() {
 fn gpu_bake_refuses_bad_input_and_oversized_maps() {
     let Some(gpu) = test_gpu() else { return };
     let body = test_body();
-    assert!(matches!(bake_gpu(gpu, &body, 0.0, 8), Err(GpuBakeError::Input(_))));
-    assert!(matches!(bake_gpu(gpu, &body, f32::NAN, 64), Err(GpuBakeError::Input(_))));
+    assert!(matches!(
+        bake_gpu(gpu, &body, 0.0, 8),
+        Err(GpuBakeError::Input(_))
+    ));
+    assert!(matches!(
+        bake_gpu(gpu, &body, f32::NAN, 64),
+        Err(GpuBakeError::Input(_))
+    ));
     assert!(matches!(
         bake_gpu(gpu, &TriMesh::default(), 0.0, 64),
         Err(GpuBakeError::Input(_))
@@ -198,7 +249,9 @@ fn image_diff(a: &image::RgbaImage, b: &image::RgbaImage) -> (f64, f64) {
     let mut sum = 0u64;
     let mut bad = 0usize;
     for (pa, pb) in a.pixels().zip(b.pixels()) {
-        let d: Vec<i32> = (0..3).map(|k| (pa[k] as i32 - pb[k] as i32).abs()).collect();
+        let d: Vec<i32> = (0..3)
+            .map(|k| (pa[k] as i32 - pb[k] as i32).abs())
+            .collect();
         sum += d.iter().sum::<i32>() as u64;
         bad += (d.iter().copied().max().unwrap_or(0) > 24) as usize;
     }
@@ -235,7 +288,10 @@ fn scene_render_matches_golden_image() {
     };
     let t0 = std::time::Instant::now();
     let img = render_offscreen(gpu, &scene, &camera, 320, 240).expect("render");
-    eprintln!("offscreen 320x240 render: {:.1} ms", t0.elapsed().as_secs_f64() * 1e3);
+    eprintln!(
+        "offscreen 320x240 render: {:.1} ms",
+        t0.elapsed().as_secs_f64() * 1e3
+    );
     // the picture has content: avatar skin, cloth front (blue) and back (orange) are visible
     let count = |f: &dyn Fn(&image::Rgba<u8>) -> bool| img.pixels().filter(|p| f(p)).count();
     let blue = count(&|p| p[2] as i32 > p[0] as i32 + 40);
@@ -266,5 +322,136 @@ fn scene_render_matches_golden_image() {
             golden.display(),
             actual.display()
         );
+    }
+}
+
+/// Runs the viewer in this (child) process; started by [`app_runs_under_xvfb`].
+#[test]
+#[ignore = "started in a child process by app_runs_under_xvfb"]
+fn app_child() {
+    let secs: f64 = std::env::var("TRYON_EXIT_AFTER_S")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10.0);
+    tryon::app::run(tryon::app::AppOptions {
+        exit_after: Some(std::time::Duration::from_secs_f64(secs)),
+        any_thread: true,
+        window_size: Some((1600, 960)),
+        ..Default::default()
+    })
+    .expect("the viewer ran");
+}
+
+fn have(cmd: &str) -> bool {
+    std::process::Command::new("sh")
+        .args(["-c", &format!("command -v {cmd} >/dev/null")])
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+/// Starts the real viewer on a virtual X display, lets it drape, screenshots the screen and
+/// checks the picture has content (not blank, cloth-coloured pixels present). Set
+/// `TRYON_UPDATE_SCREENSHOT=1` to also copy the screenshot to docs/screenshot-viewer.png.
+#[test]
+fn app_runs_under_xvfb() {
+    use std::process::{Command, Stdio};
+    if !have("Xvfb") || !have("import") {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI is set but Xvfb / ImageMagick `import` are not installed"
+        );
+        eprintln!("NOTICE: skipping the app test: install xvfb xauth imagemagick");
+        return;
+    }
+    if test_gpu().is_none() {
+        return;
+    }
+    let display = format!(":{}", 90 + std::process::id() % 400);
+    let mut xvfb = Command::new("Xvfb")
+        .args([
+            display.as_str(),
+            "-screen",
+            "0",
+            "1600x960x24",
+            "-nolisten",
+            "tcp",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start Xvfb");
+    let socket = format!("/tmp/.X11-unix/X{}", &display[1..]);
+    for _ in 0..50 {
+        if std::path::Path::new(&socket).exists() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    let tmp = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("app-test");
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).expect("tmp dir");
+    let run_s = 24.0;
+    let mut child = Command::new(std::env::current_exe().expect("test exe"))
+        .args([
+            "app_child",
+            "--exact",
+            "--ignored",
+            "--nocapture",
+            "--test-threads",
+            "1",
+        ])
+        .env("DISPLAY", &display)
+        .env_remove("WAYLAND_DISPLAY")
+        .env("XDG_CONFIG_HOME", &tmp)
+        .env("TRYON_EXIT_AFTER_S", run_s.to_string())
+        .spawn()
+        .expect("start the viewer");
+    std::thread::sleep(std::time::Duration::from_secs_f64(run_s - 6.0));
+    let shot = tmp.join("viewer.png");
+    let import = Command::new("import")
+        .args([
+            "-display",
+            &display,
+            "-window",
+            "root",
+            shot.to_str().unwrap_or("viewer.png"),
+        ])
+        .status();
+    let status = child.wait().expect("viewer exit");
+    let _ = xvfb.kill();
+    let _ = xvfb.wait();
+    assert!(status.success(), "the viewer failed: {status}");
+    assert!(import.is_ok_and(|s| s.success()), "screenshot failed");
+    let img = image::open(&shot).expect("read screenshot").to_rgba8();
+    let n = (img.width() * img.height()) as f64;
+    let mean: f64 = img.pixels().map(|p| p[1] as f64).sum::<f64>() / n;
+    let var: f64 = img
+        .pixels()
+        .map(|p| (p[1] as f64 - mean).powi(2))
+        .sum::<f64>()
+        / n;
+    let blue = img
+        .pixels()
+        .filter(|p| p[2] as i32 > p[0] as i32 + 50 && p[2] > 120)
+        .count();
+    eprintln!(
+        "viewer screenshot {}: green mean {mean:.1}, variance {var:.1}, cloth-blue px {blue}",
+        shot.display()
+    );
+    assert!(var > 100.0, "the screenshot looks blank (variance {var})");
+    assert!(
+        blue > 2000,
+        "no cloth visible ({blue} cloth-coloured pixels)"
+    );
+    let settings = tmp.join("tryon/settings.json");
+    assert!(
+        settings.exists(),
+        "settings were not saved to {}",
+        settings.display()
+    );
+    if std::env::var_os("TRYON_UPDATE_SCREENSHOT").is_some() {
+        let docs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs");
+        std::fs::create_dir_all(&docs).expect("docs dir");
+        std::fs::copy(&shot, docs.join("screenshot-viewer.png")).expect("copy screenshot");
     }
 }

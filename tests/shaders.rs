@@ -20,10 +20,21 @@ fn every_shader_validates() {
         Validator::new(ValidationFlags::all(), Capabilities::default())
             .validate(&module)
             .unwrap_or_else(|e| panic!("{}: {}", path.display(), e.emit_to_string(&src)));
-        let names: Vec<&str> = module.entry_points.iter().map(|e| e.name.as_str()).collect();
+        let names: Vec<&str> = module
+            .entry_points
+            .iter()
+            .map(|e| e.name.as_str())
+            .collect();
         let render = names.contains(&"vs_main") && names.contains(&"fs_main");
         let compute = names.contains(&"cs_main");
-        assert!(render || compute, "{}: entry points {names:?}", path.display());
-        eprintln!("{}: ok {names:?}", path.file_name().unwrap_or_default().to_string_lossy());
+        assert!(
+            render || compute,
+            "{}: entry points {names:?}",
+            path.display()
+        );
+        eprintln!(
+            "{}: ok {names:?}",
+            path.file_name().unwrap_or_default().to_string_lossy()
+        );
     }
 }

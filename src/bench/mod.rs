@@ -17,7 +17,7 @@ pub use exact_ref::ExactRef;
 pub use run::{run_bench, BenchConfig, BenchResults, Row};
 
 use crate::collide::{response, BodyMaps, CollisionStats, ContactKind, Detection};
-use crate::params::CollisionMode;
+use crate::params::{CollisionMode, SimParams};
 use glam::Vec3;
 
 /// A collision method the benchmark compares.
@@ -73,13 +73,12 @@ impl Collider<'_> {
     }
 
     /// Detection and Eq. (5) response on every free particle: `collide::collide_particles` for
-    /// the image-space methods (the production code path), the same loop around
-    /// [`ExactRef::detect`] for the exact reference.
-    #[allow(clippy::too_many_arguments)]
+    /// the image-space methods (the production code path, honouring `p.slide`), the same loop
+    /// around [`ExactRef::detect`] for the exact reference (pure `P ← C_p`: its surface is
+    /// smooth, so it needs no sliding).
     pub fn collide(
         &self,
-        friction: f32,
-        restitution: f32,
+        p: &SimParams,
         prev: &[Vec3],
         pos: &mut [Vec3],
         vel: &mut [Vec3],
@@ -90,8 +89,9 @@ impl Collider<'_> {
             Collider::Image(maps, mode) => crate::collide::collide_particles(
                 maps,
                 *mode,
-                friction,
-                restitution,
+                p.friction,
+                p.restitution,
+                p.slide,
                 prev,
                 pos,
                 vel,
@@ -101,8 +101,8 @@ impl Collider<'_> {
             Collider::Exact(e) => collide_exact(
                 e,
                 false,
-                friction,
-                restitution,
+                p.friction,
+                p.restitution,
                 prev,
                 pos,
                 vel,

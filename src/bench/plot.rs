@@ -116,7 +116,12 @@ impl Canvas<'_> {
                 let mut draws = Vec::new();
                 og.draw(|gx, gy, cov| draws.push((gx, gy, cov)));
                 for (gx, gy, cov) in draws {
-                    self.blend(bb.min.x as i32 + gx as i32, bb.min.y as i32 + gy as i32, c, cov);
+                    self.blend(
+                        bb.min.x as i32 + gx as i32,
+                        bb.min.y as i32 + gy as i32,
+                        c,
+                        cov,
+                    );
                 }
             }
             pen += sf.h_advance(id);
@@ -156,13 +161,18 @@ fn axis(vals: &[f64], log: bool) -> (f64, f64, Vec<f64>) {
         .collect();
     let (mut lo, mut hi) = vals
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
     if !lo.is_finite() {
         lo = if log { 1.0 } else { 0.0 };
         hi = if log { 10.0 } else { 1.0 };
     }
     if log {
-        let (l, h) = (lo.log10().floor(), hi.log10().ceil().max(lo.log10().floor() + 1.0));
+        let (l, h) = (
+            lo.log10().floor(),
+            hi.log10().ceil().max(lo.log10().floor() + 1.0),
+        );
         let ticks = (l as i32..=h as i32).map(|e| 10f64.powi(e)).collect();
         (10f64.powf(l), 10f64.powf(h), ticks)
     } else {
@@ -192,8 +202,16 @@ pub fn render(plot: &Plot, path: &Path) -> anyhow::Result<()> {
         img: RgbImage::from_pixel(W, H, Rgb([255, 255, 255])),
         font,
     };
-    let xs: Vec<f64> = plot.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).collect();
-    let mut ys: Vec<f64> = plot.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)).collect();
+    let xs: Vec<f64> = plot
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.0))
+        .collect();
+    let mut ys: Vec<f64> = plot
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .collect();
     ys.extend(plot.hlines.iter().map(|h| h.0));
     let (x0, x1, xt) = axis(&xs, plot.xlog);
     let (y0, y1, yt) = axis(&ys, plot.ylog);
@@ -224,7 +242,13 @@ pub fn render(plot: &Plot, path: &Path) -> anyhow::Result<()> {
         cv.line((x, T as f64), (x, (T as f64) + ph), grid, 1.0, false);
         let label = fmt_tick(v);
         let w = cv.text_width(13.0, &label);
-        cv.text(x as f32 - w / 2.0, (T as f64 + ph + 20.0) as f32, 13.0, &label, ink);
+        cv.text(
+            x as f32 - w / 2.0,
+            (T as f64 + ph + 20.0) as f32,
+            13.0,
+            &label,
+            ink,
+        );
     }
     for &v in &yt {
         let y = ty(v);
@@ -234,12 +258,23 @@ pub fn render(plot: &Plot, path: &Path) -> anyhow::Result<()> {
         cv.text(L as f32 - 8.0 - w, y as f32 + 4.0, 13.0, &label, ink);
     }
     let (l, t, r, b) = (L as f64, T as f64, L as f64 + pw, T as f64 + ph);
-    for (a, c) in [((l, t), (r, t)), ((r, t), (r, b)), ((r, b), (l, b)), ((l, b), (l, t))] {
+    for (a, c) in [
+        ((l, t), (r, t)),
+        ((r, t), (r, b)),
+        ((r, b), (l, b)),
+        ((l, b), (l, t)),
+    ] {
         cv.line(a, c, ink, 1.2, false);
     }
     cv.text(L as f32, 30.0, 18.0, &plot.title, ink);
     let w = cv.text_width(14.0, &plot.xlabel);
-    cv.text(L as f32 + (pw as f32 - w) / 2.0, H as f32 - 22.0, 14.0, &plot.xlabel, ink);
+    cv.text(
+        L as f32 + (pw as f32 - w) / 2.0,
+        H as f32 - 22.0,
+        14.0,
+        &plot.xlabel,
+        ink,
+    );
     cv.text(8.0, T as f32 - 8.0, 13.0, &plot.ylabel, ink);
     for (v, label) in &plot.hlines {
         if !v.is_finite() || (plot.ylog && *v <= 0.0) {
@@ -250,7 +285,12 @@ pub fn render(plot: &Plot, path: &Path) -> anyhow::Result<()> {
         cv.text(l as f32 + 6.0, y as f32 - 5.0, 12.0, label, [90, 90, 90]);
     }
     for s in &plot.series {
-        let pts: Vec<(f64, f64)> = s.points.iter().filter(|p| ok(p)).map(|p| (tx(p.0), ty(p.1))).collect();
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .filter(|p| ok(p))
+            .map(|p| (tx(p.0), ty(p.1)))
+            .collect();
         for w in pts.windows(2) {
             cv.line(w[0], w[1], s.color, 2.2, s.dashed);
         }
@@ -262,7 +302,13 @@ pub fn render(plot: &Plot, path: &Path) -> anyhow::Result<()> {
     let mut ly = T as f32 + 14.0;
     for s in &plot.series {
         let lx = (L as f64 + pw + 14.0) as f32;
-        cv.line((lx as f64, ly as f64 - 4.0), (lx as f64 + 24.0, ly as f64 - 4.0), s.color, 2.2, s.dashed);
+        cv.line(
+            (lx as f64, ly as f64 - 4.0),
+            (lx as f64 + 24.0, ly as f64 - 4.0),
+            s.color,
+            2.2,
+            s.dashed,
+        );
         cv.disc(lx as f64 + 12.0, ly as f64 - 4.0, 4.0, s.color);
         cv.text(lx + 30.0, ly, 12.0, &s.name, ink);
         ly += 20.0;
@@ -272,7 +318,11 @@ pub fn render(plot: &Plot, path: &Path) -> anyhow::Result<()> {
         .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))
 }
 
-fn scene_rows<'a>(res: &'a BenchResults, scene: &'a str, method: &'a str) -> impl Iterator<Item = &'a Row> {
+fn scene_rows<'a>(
+    res: &'a BenchResults,
+    scene: &'a str,
+    method: &'a str,
+) -> impl Iterator<Item = &'a Row> {
     res.rows
         .iter()
         .filter(move |r| r.suite == "scene" && r.scene == scene && r.method == method)

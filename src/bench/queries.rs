@@ -60,11 +60,8 @@ pub const PAPER_HUMAN: PaperRow = PaperRow {
 };
 
 /// Paper Table 2 (bunny scene): collision + response ms/step of continuous, discrete, RAPID.
-pub const PAPER_TABLE2: [(&str, f64); 3] = [
-    ("continuous", 5.45),
-    ("discrete", 4.20),
-    ("exact", 180.40),
-];
+pub const PAPER_TABLE2: [(&str, f64); 3] =
+    [("continuous", 5.45), ("discrete", 4.20), ("exact", 180.40)];
 
 /// One benchmark scene: a body and the cloth to drape on it.
 pub struct BenchScene {
@@ -366,8 +363,7 @@ pub fn drape(
             let c = &mut cloth;
             let stats: CollisionStats = match collider {
                 DrapeCollider::Plain(col) => col.collide(
-                    p.friction,
-                    p.restitution,
+                    &p,
                     &c.prev,
                     &mut c.pos,
                     &mut c.vel,

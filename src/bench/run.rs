@@ -145,6 +145,20 @@ pub struct Row {
     pub tunnel_rate: Option<f64>,
     /// Contacts resolved by the nearest-surface fallback / method hits.
     pub degenerate_rate: Option<f64>,
+    /// Exact hits whose `P'` was already inside the offset body (a resting, not a swept,
+    /// contact: the particle sits within quantisation of the surface) / exact hits.
+    pub resting_hit_rate: Option<f64>,
+    /// Contact point error p95 over swept exact hits only (`P'` outside), mm.
+    pub contact_err_p95_swept_mm: Option<f64>,
+    /// Depth of `P` below the exact offset surface for missed hits, p95, mm.
+    pub miss_depth_p95_mm: Option<f64>,
+    /// Same, max, mm.
+    pub miss_depth_max_mm: Option<f64>,
+    /// Missed outside the blind spot **and deeper than one pixel** / exact hits outside the
+    /// blind spot (misses shallower than a pixel are depth quantisation of the maps).
+    pub missed_beyond_px_rate: Option<f64>,
+    /// Distance of `P` outside the exact offset surface for false hits, p95, mm.
+    pub false_dist_p95_mm: Option<f64>,
     /// CPU bake time of the maps, ms.
     pub bake_ms: Option<f64>,
     /// Collision + response ms/step measured inside the drape of this method.
@@ -160,7 +174,7 @@ pub struct Row {
 }
 
 /// The CSV header (the contract's columns first).
-pub const CSV_HEADER: &str = "method,scene,map_size,particles,ns_per_particle,ms_per_step,contact_err_mean_mm,contact_err_p95_mm,normal_err_mean_deg,missed_rate,false_rate,suite,queries,exact_hits,contact_err_max_mm,contact_err_mean_px,contact_err_p95_px,surface_dist_p95_mm,normal_err_p95_deg,missed_visible_rate,blind_hit_rate,blind_missed_rate,tunnel_rate,degenerate_rate,bake_ms,drape_collision_ms_per_step,drape_cloth_ms_per_step,resid_penetrating,resid_max_pen_mm,contact_dist_std_mm";
+pub const CSV_HEADER: &str = "method,scene,map_size,particles,ns_per_particle,ms_per_step,contact_err_mean_mm,contact_err_p95_mm,normal_err_mean_deg,missed_rate,false_rate,suite,queries,exact_hits,contact_err_max_mm,contact_err_mean_px,contact_err_p95_px,surface_dist_p95_mm,normal_err_p95_deg,missed_visible_rate,blind_hit_rate,blind_missed_rate,tunnel_rate,degenerate_rate,resting_hit_rate,contact_err_p95_swept_mm,miss_depth_p95_mm,miss_depth_max_mm,missed_beyond_px_rate,false_dist_p95_mm,bake_ms,drape_collision_ms_per_step,drape_cloth_ms_per_step,resid_penetrating,resid_max_pen_mm,contact_dist_std_mm";
 
 fn f(v: Option<f64>) -> String {
     match v {
@@ -197,10 +211,18 @@ impl Row {
             f(self.blind_missed_rate),
             f(self.tunnel_rate),
             f(self.degenerate_rate),
+            f(self.resting_hit_rate),
+            f(self.contact_err_p95_swept_mm),
+            f(self.miss_depth_p95_mm),
+            f(self.miss_depth_max_mm),
+            f(self.missed_beyond_px_rate),
+            f(self.false_dist_p95_mm),
             f(self.bake_ms),
             f(self.drape_collision_ms_per_step),
             f(self.drape_cloth_ms_per_step),
-            self.resid_penetrating.map(|v| v.to_string()).unwrap_or_default(),
+            self.resid_penetrating
+                .map(|v| v.to_string())
+                .unwrap_or_default(),
             f(self.resid_max_pen_mm),
             f(self.contact_dist_std_mm),
         ]
@@ -254,6 +276,8 @@ struct ExactAnswer {
     p_inside: bool,
     /// The contact point is seen by neither camera.
     blind: bool,
+    /// Distance of `P` to the offset surface when `P` is inside, metres (else 0).
+    depth_m: f32,
 }
 
 /// Percentile (nearest rank) of unsorted values.
@@ -279,13 +303,25 @@ fn time_step(col: &Collider<'_>, p: &SimParams, snap: &Snapshot, min_ms: f64) ->
     let mut total = 0.0;
     let mut reps = 0u32;
     let mut in_contact = vec![false; snap.pos.len()];
+    // one untimed warm-up pass (page faults, caches)
+    {
+        let (mut pos, mut vel) = (snap.pos.clone(), snap.vel.clone());
+        let s = col.collide(
+            p,
+            &snap.prev,
+            &mut pos,
+            &mut vel,
+            &snap.pinned,
+            &mut in_contact,
+        );
+        std::hint::black_box(s);
+    }
     while reps == 0 || (total < min_ms && reps < 1000) {
         let mut pos = snap.pos.clone();
         let mut vel = snap.vel.clone();
         let t = Instant::now();
         let s = col.collide(
-            p.friction,
-            p.restitution,
+            p,
             &snap.prev,
             &mut pos,
             &mut vel,
@@ -323,8 +359,13 @@ fn error_row(
     let (mut blind_hits, mut blind_missed, mut tunnel, mut degenerate, mut method_hits) =
         (0usize, 0usize, 0usize, 0usize, 0usize);
     let mut err = Vec::new();
+    let mut err_swept = Vec::new();
     let mut nerr = Vec::new();
     let mut surf = Vec::new();
+    let mut miss_depth = Vec::new();
+    let mut false_dist = Vec::new();
+    let (mut resting, mut missed_deep) = (0usize, 0usize);
+    let pixel_m = pixel_mm / 1e3;
     for (&(a, b), x) in near.iter().zip(exact) {
         let m = match col.detect(a, b) {
             Detection::Inside(c) => Some(c),
@@ -341,7 +382,13 @@ fn error_row(
                 hits += 1;
                 blind_hits += x.blind as usize;
                 tunnel += (!x.p_inside) as usize;
-                err.push(xc.point.distance(mc.point) as f64 * 1e3);
+                let swept = xc.kind != crate::collide::ContactKind::NearestZ;
+                resting += (!swept) as usize;
+                let d = xc.point.distance(mc.point) as f64 * 1e3;
+                err.push(d);
+                if swept {
+                    err_swept.push(d);
+                }
                 nerr.push(
                     xc.normal
                         .dot(mc.normal)
@@ -351,16 +398,23 @@ fn error_row(
                 );
                 surf.push(e.body.distance(mc.point) as f64 * 1e3);
             }
-            (Some(_), None) => {
+            (Some(xc), None) => {
                 hits += 1;
                 missed += 1;
                 blind_hits += x.blind as usize;
                 blind_missed += x.blind as usize;
                 tunnel += (!x.p_inside) as usize;
+                resting += (xc.kind == crate::collide::ContactKind::NearestZ) as usize;
+                miss_depth.push(x.depth_m as f64 * 1e3);
+                // a tunnelling miss (P outside again) counts as deep: the step crossed the body
+                if !x.blind && (!x.p_inside || !(x.depth_m as f64 <= pixel_m)) {
+                    missed_deep += 1;
+                }
             }
             (None, Some(_)) => {
                 nonhits += 1;
                 falses += 1;
+                false_dist.push(e.body.distance(b) as f64 * 1e3);
             }
             (None, None) => nonhits += 1,
         }
@@ -374,6 +428,12 @@ fn error_row(
     row.blind_missed_rate = ratio(blind_missed, blind_hits);
     row.tunnel_rate = ratio(tunnel, hits);
     row.degenerate_rate = ratio(degenerate, method_hits);
+    row.resting_hit_rate = ratio(resting, hits);
+    row.contact_err_p95_swept_mm = percentile(&mut err_swept, 0.95);
+    row.miss_depth_max_mm = miss_depth.iter().cloned().reduce(f64::max);
+    row.miss_depth_p95_mm = percentile(&mut miss_depth, 0.95);
+    row.missed_beyond_px_rate = ratio(missed_deep, hits - blind_hits);
+    row.false_dist_p95_mm = percentile(&mut false_dist, 0.95);
     row.contact_err_mean_mm = mean(&err);
     row.contact_err_max_mm = err.iter().cloned().reduce(f64::max);
     row.contact_err_p95_mm = percentile(&mut err, 0.95);
@@ -472,7 +532,11 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchResults> {
         );
         let qs = rec.queries.clone();
         let near = qs.near(&exact.aabb);
-        pb.set_message(format!("{}: exact answers ({} queries)", scene.name, near.len()));
+        pb.set_message(format!(
+            "{}: exact answers ({} queries)",
+            scene.name,
+            near.len()
+        ));
         let answers: Vec<ExactAnswer> = near
             .iter()
             .map(|&(a, b)| {
@@ -480,10 +544,16 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchResults> {
                     Detection::Inside(c) => Some(c),
                     Detection::Outside => None,
                 };
+                let p_inside = contact.is_some() && exact.is_inside(b);
                 ExactAnswer {
                     contact,
-                    p_inside: contact.is_some() && exact.is_inside(b),
+                    p_inside,
                     blind: contact.is_some_and(|c| !exact.visible_from_a_camera(c.point)),
+                    depth_m: if p_inside {
+                        exact.body.distance(b)
+                    } else {
+                        0.0
+                    },
                 }
             })
             .collect();
@@ -614,7 +684,11 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchResults> {
                     suite: "scaling",
                     method: method.name(),
                     scene: name.clone(),
-                    map_size: if method == Method::Exact { 0 } else { maps.size },
+                    map_size: if method == Method::Exact {
+                        0
+                    } else {
+                        maps.size
+                    },
                     particles: n,
                     ms_per_step: ms,
                     ns_per_particle: ms * 1e6 / n.max(1) as f64,
@@ -638,11 +712,13 @@ fn write_outputs(cfg: &BenchConfig, res: &BenchResults) -> anyhow::Result<()> {
         csv.push('\n');
     }
     let path = cfg.out.join("results.csv");
-    std::fs::write(&path, csv).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+    std::fs::write(&path, csv)
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
     let plots = super::plot::write_plots(&cfg.out, res)?;
     let md = markdown(cfg, res, &plots);
     let path = cfg.out.join("results.md");
-    std::fs::write(&path, md).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+    std::fs::write(&path, md)
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
     Ok(())
 }
 
@@ -677,65 +753,123 @@ pub fn markdown(cfg: &BenchConfig, res: &BenchResults, plots: &[String]) -> Stri
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} / {} | {:.4} | {} | {} | {} |",
-            sc.name, sc.label, sc.particles, sc.body_verts, sc.body_faces, sc.dt_s * 1e3, sc.substeps, sc.frames, sc.queries
+            sc.name,
+            sc.label,
+            sc.particles,
+            sc.body_verts,
+            sc.body_faces,
+            sc.dt_s * 1e3,
+            sc.substeps,
+            sc.frames,
+            sc.queries
         );
     }
     // Table 1 beside the paper
     let _ = writeln!(s, "\n## Paper Table 1 beside ours (map {0}, collision + response on the recorded full-cloth steps)\n\n| scene | particles (paper / ours) | bake ms (paper / ours, CPU) | collision ms/step (paper / ours) | cloth ms/step (paper / ours) |\n|---|---|---|---|---|", cfg.main_map_size);
     for sc in &res.scenes {
         let r = res.rows.iter().find(|r| {
-            r.suite == "scene" && r.scene == sc.name && r.method == "continuous" && r.map_size == cfg.main_map_size
+            r.suite == "scene"
+                && r.scene == sc.name
+                && r.method == "continuous"
+                && r.map_size == cfg.main_map_size
         });
         let Some(r) = r else { continue };
         let (pp, pb, pc, pcl) = match sc.paper {
-            Some(p) => (p.particles.to_string(), format!("{:.0}", p.bake_ms), format!("{:.2}", p.collision_ms), format!("{:.2}", p.cloth_ms)),
+            Some(p) => (
+                p.particles.to_string(),
+                format!("{:.0}", p.bake_ms),
+                format!("{:.2}", p.collision_ms),
+                format!("{:.2}", p.cloth_ms),
+            ),
             None => ("–".into(), "–".into(), "–".into(), "–".into()),
         };
         let _ = writeln!(
             s,
             "| {} | {} / {} | {} / {} | {} / {:.3} | {} / {} |",
-            sc.name, pp, sc.particles, pb, o(r.bake_ms, 1), pc, r.ms_per_step, pcl, o(r.drape_cloth_ms_per_step, 3)
+            sc.name,
+            pp,
+            sc.particles,
+            pb,
+            o(r.bake_ms, 1),
+            pc,
+            r.ms_per_step,
+            pcl,
+            o(r.drape_cloth_ms_per_step, 3)
         );
     }
     // Table 2 beside the paper
     let _ = writeln!(s, "\n## Paper Table 2 beside ours (collision + response ms/step, same recorded steps)\n\n| scene | method | paper | ours | ours ÷ continuous |\n|---|---|---|---|---|");
     for sc in &res.scenes {
-        let cont = res.rows.iter().find(|r| r.suite == "scene" && r.scene == sc.name && r.method == "continuous" && r.map_size == cfg.main_map_size).map(|r| r.ms_per_step);
+        let cont = res
+            .rows
+            .iter()
+            .find(|r| {
+                r.suite == "scene"
+                    && r.scene == sc.name
+                    && r.method == "continuous"
+                    && r.map_size == cfg.main_map_size
+            })
+            .map(|r| r.ms_per_step);
         for (m, paper) in queries::PAPER_TABLE2 {
             let r = res.rows.iter().find(|r| {
-                r.suite == "scene" && r.scene == sc.name && r.method == m && (r.map_size == cfg.main_map_size || m == "exact")
+                r.suite == "scene"
+                    && r.scene == sc.name
+                    && r.method == m
+                    && (r.map_size == cfg.main_map_size || m == "exact")
             });
             let Some(r) = r else { continue };
-            let paper = if sc.name == "bunny" { format!("{paper:.2}") } else { "–".into() };
+            let paper = if sc.name == "bunny" {
+                format!("{paper:.2}")
+            } else {
+                "–".into()
+            };
             let rel = cont.map(|c| r.ms_per_step / c.max(1e-12));
-            let _ = writeln!(s, "| {} | {} | {} | {:.3} | {}× |", sc.name, m, paper, r.ms_per_step, o(rel, 2));
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {:.3} | {}× |",
+                sc.name,
+                m,
+                paper,
+                r.ms_per_step,
+                o(rel, 2)
+            );
         }
     }
     // Errors per scene and map size
-    let _ = writeln!(s, "\n## Error against the exact reference\n\nContact error over queries both call collisions; rates over exact hits (missed) and exact non-hits (false).\n\n| scene | method | map | ns/particle | contact mean / p95 / max (mm) | p95 (px) | normal mean / p95 (°) | missed | missed outside blind spot | blind-spot hits | false | fallback contacts |\n|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "\n## Error against the exact reference\n\nContact error over queries both call collisions; rates over exact hits (missed) and exact non-hits (false).\n\n| scene | method | map | ns/particle | exact hits (resting) | contact mean / p95 / max (mm) | p95 (px) | p95 swept (mm) | normal mean / p95 (°) | missed | missed outside blind spot | of those deeper than 1 px | miss depth p95 / max (mm) | blind-spot hits | false | false dist p95 (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in res.rows.iter().filter(|r| r.suite == "scene") {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {:.1} | {} / {} / {} | {} | {} / {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {:.1} | {} ({}) | {} / {} / {} | {} | {} | {} / {} | {} | {} | {} | {} / {} | {} | {} | {} |",
             r.scene,
             r.method,
             if r.map_size == 0 { "–".into() } else { r.map_size.to_string() },
             r.ns_per_particle,
+            r.exact_hits,
+            pct(r.resting_hit_rate),
             o(r.contact_err_mean_mm, 3),
             o(r.contact_err_p95_mm, 3),
             o(r.contact_err_max_mm, 2),
             o(r.contact_err_p95_px, 2),
+            o(r.contact_err_p95_swept_mm, 3),
             o(r.normal_err_mean_deg, 2),
             o(r.normal_err_p95_deg, 2),
             pct(r.missed_rate),
             pct(r.missed_visible_rate),
+            pct(r.missed_beyond_px_rate),
+            o(r.miss_depth_p95_mm, 3),
+            o(r.miss_depth_max_mm, 3),
             pct(r.blind_hit_rate),
             pct(r.false_rate),
-            pct(r.degenerate_rate),
+            o(r.false_dist_p95_mm, 3),
         );
     }
     let _ = writeln!(s, "\n## Residual penetration after a full drape (map {})\n\nMeasured exactly against the un-offset body (winding number).\n\n| scene | method | penetrating particles | max penetration (mm) | contact distance std (mm) | collision ms/step in the drape | cloth ms/step |\n|---|---|---|---|---|---|---|", cfg.main_map_size);
-    for r in res.rows.iter().filter(|r| r.suite == "scene" && r.resid_penetrating.is_some()) {
+    for r in res
+        .rows
+        .iter()
+        .filter(|r| r.suite == "scene" && r.resid_penetrating.is_some())
+    {
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} | {} | {} | {} |",
@@ -750,7 +884,12 @@ pub fn markdown(cfg: &BenchConfig, res: &BenchResults, plots: &[String]) -> Stri
     }
     let _ = writeln!(s, "\n## Time against particle count (map {}, near-body trajectories resampled)\n\n| particles | continuous ms/step | discrete ms/step | exact ms/step | exact ÷ continuous | continuous ÷ discrete |\n|---|---|---|---|---|---|", cfg.main_map_size);
     for &n in &cfg.particle_counts {
-        let get = |m: &str| res.rows.iter().find(|r| r.suite == "scaling" && r.method == m && r.particles == n).map(|r| r.ms_per_step);
+        let get = |m: &str| {
+            res.rows
+                .iter()
+                .find(|r| r.suite == "scaling" && r.method == m && r.particles == n)
+                .map(|r| r.ms_per_step)
+        };
         let (c, d, e) = (get("continuous"), get("discrete"), get("exact"));
         let _ = writeln!(
             s,

@@ -16,9 +16,7 @@ use glam::{Mat3, Vec3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::measure::{
-    girth_at, CHEST_HEIGHT_FRAC, HIPS_HEIGHT_FRAC, WAIST_HEIGHT_FRAC,
-};
+use super::measure::{girth_at, CHEST_HEIGHT_FRAC, HIPS_HEIGHT_FRAC, WAIST_HEIGHT_FRAC};
 use crate::mesh::TriMesh;
 
 /// Body measurements of the mannequin. All lengths and girths in metres.
@@ -50,7 +48,7 @@ impl Default for Measurements {
             waist_m: 0.82,
             hips_m: 0.98,
             shoulder_width_m: 0.40,
-            inseam_m: 0.79,
+            inseam_m: 0.80,
             arm_length_m: 0.56,
         }
     }
@@ -74,7 +72,12 @@ impl Measurements {
         chk("chest_m", self.chest_m, 0.70 * r, 1.40 * r)?;
         chk("waist_m", self.waist_m, 0.55 * r, 1.40 * r)?;
         chk("hips_m", self.hips_m, 0.72 * r, 1.45 * r)?;
-        chk("shoulder_width_m", self.shoulder_width_m, 0.30 * r, 0.52 * r)?;
+        chk(
+            "shoulder_width_m",
+            self.shoulder_width_m,
+            0.30 * r,
+            0.52 * r,
+        )?;
         chk("inseam_m", self.inseam_m, 0.42 * h, 0.50 * h)?;
         chk("arm_length_m", self.arm_length_m, 0.28 * h, 0.38 * h)?;
         Ok(())
@@ -82,7 +85,7 @@ impl Measurements {
 }
 
 /// Polygonisation grid cell size, metres (sets the vertex count: about 20-30 k).
-const CELL_M: f32 = 0.0085;
+const CELL_M: f32 = 0.016;
 
 /// Builds the mannequin mesh for `m` (validated first). Errors when the measurements are out of
 /// range or calibration cannot meet them within 1 cm.
@@ -299,8 +302,14 @@ impl Loft {
         let q = glam::Vec2::new(p.x, p.z - c);
         if shrink <= 1e-3 {
             // beyond the tip: distance to the tip point
-            let tip_y = if p.y < y0 { y0 - self.cap_bottom } else { y1 + self.cap_top };
-            return (q.length_squared() + (p.y - tip_y).powi(2)).sqrt().max(1e-4);
+            let tip_y = if p.y < y0 {
+                y0 - self.cap_bottom
+            } else {
+                y1 + self.cap_top
+            };
+            return (q.length_squared() + (p.y - tip_y).powi(2))
+                .sqrt()
+                .max(1e-4);
         }
         a *= shrink;
         b *= shrink;
@@ -318,10 +327,7 @@ impl Loft {
         let cmax = self.c.iter().copied().fold(f32::NEG_INFINITY, f32::max);
         let y0 = self.ys.first().copied().unwrap_or(0.0) - self.cap_bottom;
         let y1 = self.ys.last().copied().unwrap_or(0.0) + self.cap_top;
-        (
-            Vec3::new(-am, y0, cmin - bm),
-            Vec3::new(am, y1, cmax + bm),
-        )
+        (Vec3::new(-am, y0, cmin - bm), Vec3::new(am, y1, cmax + bm))
     }
 }
 
@@ -368,33 +374,88 @@ impl Body {
         let s = h / 1.72; // proportional length scale
         let hip_f = (m.hips_m / 0.98).powf(0.8);
         let chest_f = (m.chest_m / 0.96).powf(0.6);
-        let (yc, yw, yh) = (CHEST_HEIGHT_FRAC * h, WAIST_HEIGHT_FRAC * h, HIPS_HEIGHT_FRAC * h);
+        let (yc, yw, yh) = (
+            CHEST_HEIGHT_FRAC * h,
+            WAIST_HEIGHT_FRAC * h,
+            HIPS_HEIGHT_FRAC * h,
+        );
         let crotch = m.inseam_m;
         // torso sections: depth/width ratio and centre z are proportions of the default body
-        let ac = half_width_for(m.chest_m, 0.70) * 0.97 * scale[0];
-        let aw = half_width_for(m.waist_m, 0.72) * scale[1];
-        let ah = half_width_for(m.hips_m, 0.68) * 0.93 * scale[2];
+        let ac = half_width_for(m.chest_m, 0.68) * scale[0];
+        let aw = half_width_for(m.waist_m, 0.75) * scale[1];
+        let ah = half_width_for(m.hips_m, 0.70) * 0.93 * scale[2];
         let x_sh = 0.5 * m.shoulder_width_m - 0.02 * s;
-        let y_sh = 0.818 * h;
+        let y_sh = 0.805 * h;
         let sections = [
-            Section { y: crotch + 0.035 * s, a: ah * 0.86, b: ah * 0.62, c: -0.005 * s },
-            Section { y: yh, a: ah, b: ah * 0.68, c: -0.012 * s },
-            Section { y: 0.5 * (yh + yw), a: 0.5 * (ah + aw) * 0.97, b: 0.5 * (ah * 0.68 + aw * 0.72) * 0.97, c: -0.004 * s },
-            Section { y: yw, a: aw, b: aw * 0.72, c: 0.0 },
-            Section { y: 0.5 * (yw + yc), a: 0.5 * (aw + ac), b: 0.5 * (aw * 0.72 + ac * 0.70), c: 0.006 * s },
-            Section { y: yc, a: ac, b: ac * 0.70, c: 0.012 * s },
-            Section { y: 0.765 * h, a: ac * 1.0, b: ac * 0.66, c: 0.008 * s },
-            Section { y: 0.800 * h, a: (x_sh * 0.92).min(ac * 1.05), b: ac * 0.56, c: -0.004 * s },
+            Section {
+                y: crotch + 0.055 * s,
+                a: ah * 0.86,
+                b: ah * 0.64,
+                c: -0.005 * s,
+            },
+            Section {
+                y: yh,
+                a: ah,
+                b: ah * 0.70,
+                c: -0.012 * s,
+            },
+            Section {
+                y: 0.5 * (yh + yw),
+                a: 0.5 * (ah + aw) * 0.97,
+                b: 0.5 * (ah * 0.70 + aw * 0.75) * 0.97,
+                c: -0.004 * s,
+            },
+            Section {
+                y: yw,
+                a: aw,
+                b: aw * 0.75,
+                c: 0.0,
+            },
+            Section {
+                y: 0.5 * (yw + yc),
+                a: 0.5 * (aw + ac),
+                b: 0.5 * (aw * 0.75 + ac * 0.68),
+                c: 0.006 * s,
+            },
+            Section {
+                y: yc,
+                a: ac,
+                b: ac * 0.68,
+                c: 0.012 * s,
+            },
+            Section {
+                y: 0.765 * h,
+                a: ac * 0.97,
+                b: ac * 0.64,
+                c: 0.008 * s,
+            },
+            Section {
+                y: 0.790 * h,
+                a: ac * 0.84,
+                b: ac * 0.60,
+                c: -0.004 * s,
+            },
+            Section {
+                y: 0.815 * h,
+                a: ac * 0.55,
+                b: ac * 0.45,
+                c: -0.012 * s,
+            },
         ];
-        let torso = Loft::new(&sections, 0.07 * s, 0.055 * s);
+        let torso = Loft::new(&sections, 0.06 * s, 0.035 * s);
         let mut parts = Vec::new();
         // neck and head
         let neck_base = Vec3::new(0.0, 0.815 * h, -0.022 * s);
         let neck_top = Vec3::new(0.0, 0.905 * h, -0.008 * s);
-        parts.push(cone(neck_base, neck_top, 0.062 * s, 0.056 * s, 0.05 * s));
+        parts.push(cone(neck_base, neck_top, 0.062 * s, 0.056 * s, 0.07 * s));
         let head_r = Vec3::new(0.077, 0.113, 0.097) * s;
         let head_c = Vec3::new(0.0, h - head_r.y, 0.010 * s);
-        parts.push(ellipsoid(head_c, [Vec3::X, Vec3::Y, Vec3::Z], head_r, 0.03 * s));
+        parts.push(ellipsoid(
+            head_c,
+            [Vec3::X, Vec3::Y, Vec3::Z],
+            head_r,
+            0.03 * s,
+        ));
         // jaw / chin
         parts.push(ellipsoid(
             head_c + Vec3::new(0.0, -0.075, 0.030) * s,
@@ -406,14 +467,19 @@ impl Body {
         for side in [-1.0f32, 1.0] {
             let sh = Vec3::new(side * x_sh, y_sh, -0.012 * s);
             parts.push(cone(
-                Vec3::new(0.0, y_sh + 0.004 * s, -0.02 * s),
+                Vec3::new(0.0, y_sh + 0.04 * s, -0.02 * s),
                 sh,
-                0.052 * s * chest_f,
                 0.050 * s * chest_f,
-                0.045 * s,
+                0.048 * s * chest_f,
+                0.08 * s,
             ));
             parts.push(Part {
-                shape: Shape::Cone { a: sh, b: sh, ra: 0.052 * s * chest_f, rb: 0.052 * s * chest_f },
+                shape: Shape::Cone {
+                    a: sh,
+                    b: sh,
+                    ra: 0.052 * s * chest_f,
+                    rb: 0.052 * s * chest_f,
+                },
                 k: 0.03 * s,
             });
             // arm in A-pose: 45 degrees down, slightly forward, elbow slightly bent forward
@@ -424,8 +490,8 @@ impl Body {
             let r_arm = 0.047 * s * chest_f;
             parts.push(cone(sh, elbow, r_arm, 0.037 * s, 0.03 * s));
             let fore_mid = elbow + dir_lo * (0.12 * m.arm_length_m);
-            parts.push(cone(elbow, fore_mid, 0.037 * s, 0.040 * s, 0.02 * s));
-            parts.push(cone(fore_mid, wrist, 0.040 * s, 0.027 * s, 0.02 * s));
+            parts.push(cone(elbow, fore_mid, 0.037 * s, 0.040 * s, 0.05 * s));
+            parts.push(cone(fore_mid, wrist, 0.040 * s, 0.027 * s, 0.05 * s));
             // mitten hand: flat ellipsoid, palm facing the thigh
             let v = (Vec3::Z - dir_lo * dir_lo.z).normalize();
             let w = dir_lo.cross(v).normalize();
@@ -445,14 +511,14 @@ impl Body {
                 0.015 * s,
             ));
             // legs: hip joint inside the pelvis, feet a little apart
-            let x_hip = 0.088 * s * hip_f;
+            let x_hip = 0.100 * s * hip_f;
             let hip = Vec3::new(side * x_hip, crotch + 0.07 * s, 0.0);
-            let ankle = Vec3::new(side * (x_hip + 0.035 * s), 0.085 * s, -0.025 * s);
+            let ankle = Vec3::new(side * (x_hip + 0.025 * s), 0.085 * s, -0.025 * s);
             let knee = hip.lerp(ankle, 0.50) + Vec3::new(0.0, 0.0, 0.012 * s);
-            parts.push(cone(hip, knee, 0.088 * s * hip_f, 0.054 * s, 0.05 * s));
+            parts.push(cone(hip, knee, 0.084 * s * hip_f, 0.054 * s, 0.05 * s));
             let calf = knee.lerp(ankle, 0.32) + Vec3::new(0.0, 0.0, -0.012 * s);
-            parts.push(cone(knee, calf, 0.052 * s, 0.058 * s, 0.03 * s));
-            parts.push(cone(calf, ankle, 0.058 * s, 0.034 * s, 0.03 * s));
+            parts.push(cone(knee, calf, 0.051 * s, 0.055 * s, 0.07 * s));
+            parts.push(cone(calf, ankle, 0.055 * s, 0.034 * s, 0.06 * s));
             // buttock
             parts.push(ellipsoid(
                 Vec3::new(side * 0.062 * s * hip_f, crotch + 0.085 * s, -0.055 * s),
@@ -512,7 +578,11 @@ impl Body {
             let step = f / g2 * g;
             // never jump far: a bad gradient must not throw a vertex across the body
             let len = step.length();
-            let step = if len > 0.005 { step * (0.005 / len) } else { step };
+            let step = if len > 0.005 {
+                step * (0.005 / len)
+            } else {
+                step
+            };
             p -= step;
         }
         p
@@ -529,9 +599,8 @@ impl Body {
             return Err("mannequin grid too large".into());
         }
         let idx = |i: usize, j: usize, k: usize| (k * ny + j) * nx + i;
-        let grid_p = |i: usize, j: usize, k: usize| {
-            lo + Vec3::new(i as f32, j as f32, k as f32) * cell
-        };
+        let grid_p =
+            |i: usize, j: usize, k: usize| lo + Vec3::new(i as f32, j as f32, k as f32) * cell;
         let values: Vec<f32> = (0..nz)
             .into_par_iter()
             .flat_map_iter(|k| {
@@ -571,16 +640,17 @@ impl Body {
         for k in 0..nz - 1 {
             for j in 0..ny - 1 {
                 for i in 0..nx - 1 {
-                    let gi: [usize; 8] =
-                        CORNER.map(|c| idx(i + c[0], j + c[1], k + c[2]));
+                    let gi: [usize; 8] = CORNER.map(|c| idx(i + c[0], j + c[1], k + c[2]));
                     let v: [f32; 8] = gi.map(|g| values[g]);
                     if v.iter().all(|&x| x > 0.0) || v.iter().all(|&x| x < 0.0) {
                         continue;
                     }
                     let gp: [Vec3; 8] = CORNER.map(|c| grid_p(i + c[0], j + c[1], k + c[2]));
                     for t in TETS {
-                        let inside: Vec<usize> = t.iter().copied().filter(|&c| v[c] < 0.0).collect();
-                        let outside: Vec<usize> = t.iter().copied().filter(|&c| v[c] >= 0.0).collect();
+                        let inside: Vec<usize> =
+                            t.iter().copied().filter(|&c| v[c] < 0.0).collect();
+                        let outside: Vec<usize> =
+                            t.iter().copied().filter(|&c| v[c] >= 0.0).collect();
                         if inside.is_empty() || outside.is_empty() {
                             continue;
                         }
@@ -608,12 +678,17 @@ impl Body {
                         match (inside.len(), outside.len()) {
                             (1, 3) => {
                                 let a = inside[0];
-                                let tri = [vert(a, outside[0]), vert(a, outside[1]), vert(a, outside[2])];
+                                let tri = [
+                                    vert(a, outside[0]),
+                                    vert(a, outside[1]),
+                                    vert(a, outside[2]),
+                                ];
                                 emit(tri, &positions);
                             }
                             (3, 1) => {
                                 let a = outside[0];
-                                let tri = [vert(inside[0], a), vert(inside[1], a), vert(inside[2], a)];
+                                let tri =
+                                    [vert(inside[0], a), vert(inside[1], a), vert(inside[2], a)];
                                 emit(tri, &positions);
                             }
                             _ => {
@@ -632,11 +707,13 @@ impl Body {
         if triangles.is_empty() {
             return Err("mannequin polygonisation produced no surface".into());
         }
-        let positions = self.relax(positions, &triangles, 6);
+        let positions = self.relax(positions, &triangles, 10);
         // exact height, soles on y = 0
         let (ymin, ymax) = positions
             .iter()
-            .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| (a.min(p.y), b.max(p.y)));
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.y), b.max(p.y))
+            });
         let sy = height / (ymax - ymin).max(1e-6);
         let positions = positions
             .into_iter()

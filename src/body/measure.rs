@@ -70,7 +70,11 @@ pub fn slice_loops(mesh: &TriMesh, y_m: f32) -> Vec<SliceLoop> {
             let (a, b) = (k, (k + 1) % 3);
             if above[a] != above[b] {
                 let key = (w[a].min(w[b]), w[a].max(w[b]));
-                let (pa, pb) = if w[a] < w[b] { (p[a], p[b]) } else { (p[b], p[a]) };
+                let (pa, pb) = if w[a] < w[b] {
+                    (p[a], p[b])
+                } else {
+                    (p[b], p[a])
+                };
                 point.entry(key).or_insert_with(|| {
                     let d = pb.y - pa.y;
                     let s = if d.abs() > 0.0 { (y_m - pa.y) / d } else { 0.5 };
@@ -112,7 +116,11 @@ pub fn slice_loops(mesh: &TriMesh, y_m: f32) -> Vec<SliceLoop> {
                 .and_then(|v| v.iter().copied().find(|&s| !used[s]));
             let Some(s) = next else { break };
             used[s] = true;
-            let other = if seg[s][0] == cur { seg[s][1] } else { seg[s][0] };
+            let other = if seg[s][0] == cur {
+                seg[s][1]
+            } else {
+                seg[s][0]
+            };
             keys.push(other);
         }
         let points: Vec<[f32; 2]> = keys.iter().filter_map(|k| point.get(k).copied()).collect();

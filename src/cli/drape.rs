@@ -47,8 +47,8 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
         }
         if a.progress > 0 && (f + 1) % a.progress == 0 {
             eprintln!(
-                "frame {:>5}  contacts {:>6}  substeps {:>4}  collision {:.2} ms  cloth {:.2} ms  KE {:.3e} J",
-                f + 1, last.particles_in_contact, last.substeps, last.collision_ms, last.cloth_ms, sim.cloth.kinetic_energy()
+                "frame {:>5}  contacts {:>6}  substeps {:>4}  collision {:.2} ms  cloth {:.2} ms  KE {:.3e} J  max speed {:.2} m/s  seam gap {:.1} mm",
+                f + 1, last.particles_in_contact, last.substeps, last.collision_ms, last.cloth_ms, sim.cloth.kinetic_energy(), sim.cloth.max_speed(), sim.cloth.max_seam_gap_m() * 1e3
             );
         }
     }

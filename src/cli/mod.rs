@@ -5,6 +5,7 @@ mod drape;
 mod inspect;
 mod mannequin;
 mod scene_args;
+mod stress;
 
 use clap::{Parser, Subcommand};
 pub use scene_args::SceneArgs;
@@ -27,6 +28,8 @@ enum Command {
     Inspect(inspect::InspectArgs),
     /// Generate the parametric default mannequin from measurements.
     MakeMannequin(mannequin::MannequinArgs),
+    /// The numerical stability suite.
+    Stress(stress::StressArgs),
 }
 
 /// Runs the parsed command line.
@@ -37,6 +40,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Bake(a)) => bake::run(a),
         Some(Command::Inspect(a)) => inspect::run(a),
         Some(Command::MakeMannequin(a)) => mannequin::run(a),
+        Some(Command::Stress(a)) => stress::run(a),
     }
 }
 

@@ -21,7 +21,9 @@ pub struct CollisionStats {
     pub degenerate: usize,
 }
 
-/// Runs detection and response (Eq. 4, §2.4, Eq. 5) on every free particle.
+/// Runs detection and response (Eq. 4, §2.4, Eq. 5) on every free particle. With `slide`
+/// (continuous mode only) the particle keeps the tangential part of its remaining motion, see
+/// [`response::slide`].
 /// `prev` holds P' (positions before the step), `pos`/`vel` the predicted state, updated in
 /// place. `in_contact[i]` is set when particle `i` collided in this pass.
 #[allow(clippy::too_many_arguments)]
@@ -30,6 +32,7 @@ pub fn collide_particles(
     mode: CollisionMode,
     friction: f32,
     restitution: f32,
+    slide: bool,
     prev: &[Vec3],
     pos: &mut [Vec3],
     vel: &mut [Vec3],
@@ -43,7 +46,11 @@ pub fn collide_particles(
             continue;
         }
         if let Detection::Inside(c) = detect(maps, mode, prev[i], pos[i]) {
-            pos[i] = c.point;
+            pos[i] = if slide && mode == CollisionMode::Continuous {
+                response::slide(maps, c.point, pos[i], c.normal, friction)
+            } else {
+                c.point
+            };
             vel[i] = response::respond(vel[i], c.normal, friction, restitution);
             in_contact[i] = true;
             stats.contacts += 1;

@@ -1,7 +1,32 @@
 //! Collision response, Eq. (5): the particle goes to the contact point; the tangential velocity
 //! is scaled by (1 - C_fric) and the normal velocity reflected by C_res.
 
+use super::{detect::is_inside, BodyMaps};
 use glam::Vec3;
+
+/// Position response with sliding: from the contact `c` (on the ε surface), keep the tangential
+/// part of the remaining motion `p - c`, scaled by `1 - friction` like the velocity in Eq. (5).
+/// The paper puts the particle at `C_p` itself; on a depth map, whose surface is a staircase of
+/// pixels, a particle resting on a slope then re-enters the next stair at `t ≈ 0` every step and
+/// can never slide (seams stay open, drapes stick). If the slid point tests inside, it is moved
+/// out along `n` by up to three pixels; if that fails the particle stays at `c`.
+#[inline]
+pub fn slide(maps: &BodyMaps, c: Vec3, p: Vec3, n: Vec3, friction: f32) -> Vec3 {
+    let rem = p - c;
+    let tangential = rem - rem.dot(n) * n;
+    if tangential.length_squared() <= 0.0 || friction >= 1.0 {
+        return c;
+    }
+    let step = maps.frame.pixel_m(maps.size);
+    let mut q = c + (1.0 - friction) * tangential;
+    for _ in 0..4 {
+        if !is_inside(maps, q) {
+            return q;
+        }
+        q += step * n;
+    }
+    c
+}
 
 /// Eq. (5): `V' = (1 - C_fric)(V - V_n) - C_res V_n`, `V_n = (V·N) N`.
 /// The normal part is reflected only when the particle moves into the body (`V·N < 0`);

@@ -11,6 +11,7 @@ pub mod panel_mesh;
 pub mod pattern;
 pub mod place;
 pub mod sew;
+pub mod wrap;
 
 pub use pattern::{read_pattern, Pattern, PatternError};
 pub use place::fit_to_body;
@@ -109,12 +110,23 @@ pub fn load_garment(path: &Path, body: &Aabb, params: &SimParams) -> Result<Garm
     build_garment(&pattern, body, params.particle_spacing_m as f64).map(|(g, _)| g)
 }
 
-/// Meshes a parsed pattern at `spacing_m` metres and fits it to `body`; also returns the
-/// per-panel facts.
+/// Meshes a parsed pattern at `spacing_m` metres, pre-wraps its panels around the body parts
+/// ([`wrap`]) and fits it to `body`; also returns the per-panel facts.
 pub fn build_garment(
     pattern: &Pattern,
     body: &Aabb,
     spacing_m: f64,
+) -> Result<(Garment, Vec<PanelInfo>), PatternError> {
+    build_garment_with(pattern, body, spacing_m, true)
+}
+
+/// [`build_garment`] with the pre-wrap optional: `wrap = false` leaves the panels flat where the
+/// file places them.
+pub fn build_garment_with(
+    pattern: &Pattern,
+    body: &Aabb,
+    spacing_m: f64,
+    wrap: bool,
 ) -> Result<(Garment, Vec<PanelInfo>), PatternError> {
     let file = pattern.file.clone();
     let u = pattern.units_in_meter;
@@ -160,6 +172,12 @@ pub fn build_garment(
     };
     let mut infos = Vec::with_capacity(pattern.panels.len());
     let mut placed_units = Vec::new();
+    let mut placements = Vec::with_capacity(pattern.panels.len());
+    let mut partner: std::collections::HashMap<(usize, usize), usize> = Default::default();
+    for s in &pattern.stitches {
+        partner.insert((s.a.panel, s.a.edge), s.b.panel);
+        partner.insert((s.b.panel, s.b.edge), s.a.panel);
+    }
     for (pi, panel) in pattern.panels.iter().enumerate() {
         let cs = &curves[pi];
         let signed = curve::loop_signed_area(cs);
@@ -173,6 +191,7 @@ pub fn build_garment(
         let winding = signed.signum();
         // Boundary samples (metres, panel frame) and per-edge local vertex ranges.
         let mut boundary: Vec<DVec2> = Vec::new();
+        let mut stitched_to: Vec<Option<usize>> = Vec::new();
         let mut local_edges: Vec<Vec<u32>> = Vec::with_capacity(cs.len());
         for (ei, c) in cs.iter().enumerate() {
             let n = counts[pi][ei];
@@ -180,6 +199,7 @@ pub fn build_garment(
             let first = boundary.len() as u32;
             local_edges.push((0..=n as u32).map(|k| first + k).collect());
             boundary.extend(pts[..n].iter().map(|p| *p / u));
+            stitched_to.extend(std::iter::repeat(partner.get(&(pi, ei)).copied()).take(n));
         }
         let nb = boundary.len() as u32;
         for e in &mut local_edges {
@@ -200,6 +220,14 @@ pub fn build_garment(
         }
         g.triangles
             .extend(mesh.triangles.iter().map(|t| t.map(|i| i + base)));
+        placements.push(wrap::PanelPlacement {
+            outline: boundary.iter().map(|p| *p * u).collect(),
+            rotation: r,
+            translation: panel.translation,
+            arm: panel.label.as_deref() == Some("arm"),
+            points: base as usize..placed_units.len(),
+            stitched_to,
+        });
         g.panel_names.push(panel.name.clone());
         infos.push(PanelInfo {
             name: panel.name.clone(),
@@ -213,6 +241,9 @@ pub fn build_garment(
             mesh_area_m2: panel_mesh::triangles_area(&mesh.points, &mesh.triangles),
             winding,
         });
+    }
+    if wrap {
+        wrap::wrap_panels(&mut placed_units, &placements);
     }
     g.positions = fit_to_body(&placed_units, u, body);
     if g.positions.iter().any(|p| !p.is_finite()) {

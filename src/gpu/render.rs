@@ -295,6 +295,8 @@ pub struct SceneRenderer {
     points: Option<(wgpu::Buffer, u32, usize)>,
     /// Cloth triangles the wireframe was built from (rebuilt only when they change).
     wire_source: Vec<[u32; 3]>,
+    /// Unique edges of `wire_source`.
+    wire_edges: Vec<(u32, u32)>,
 }
 
 impl SceneRenderer {
@@ -508,6 +510,7 @@ impl SceneRenderer {
             wire: None,
             points: None,
             wire_source: Vec::new(),
+            wire_edges: Vec::new(),
         }
     }
 
@@ -552,6 +555,7 @@ impl SceneRenderer {
             self.wire = None;
             self.points = None;
             self.wire_source.clear();
+            self.wire_edges.clear();
             return;
         };
         let n = c.positions.len() as u32;
@@ -587,11 +591,12 @@ impl SceneRenderer {
         }
         // wireframe: unique edges, positions every frame
         if self.wire_source != tris {
-            self.wire_source = tris.clone();
+            self.wire_edges = unique_edges(&tris);
+            self.wire_source = tris;
             self.wire = None;
         }
-        let edges = unique_edges(&self.wire_source);
-        let lines: Vec<LineVertex> = edges
+        let lines: Vec<LineVertex> = self
+            .wire_edges
             .iter()
             .flat_map(|&(a, b)| [a, b])
             .map(|i| LineVertex {
@@ -634,7 +639,9 @@ impl SceneRenderer {
     }
 
     /// Records the scene into `encoder`: clears and draws into `targets`, resolving into
-    /// `output` when multisampled (else drawing into it directly).
+    /// `output` when multisampled (else drawing into it directly). `viewport` (x, y, width,
+    /// height in pixels) restricts the 3D view to part of the target; None uses all of it.
+    #[allow(clippy::too_many_arguments)]
     pub fn render(
         &self,
         gpu: &Gpu,
@@ -643,20 +650,34 @@ impl SceneRenderer {
         targets: &RenderTargets,
         camera: &OrbitCamera,
         options: &RenderOptions,
+        viewport: Option<[f32; 4]>,
     ) {
-        let (w, h) = targets.size;
+        let full = [0.0, 0.0, targets.size.0 as f32, targets.size.1 as f32];
+        let vp = viewport
+            .filter(|v| {
+                v[2] >= 1.0
+                    && v[3] >= 1.0
+                    && v[0] >= 0.0
+                    && v[1] >= 0.0
+                    && v[0] + v[2] <= full[2] + 0.5
+                    && v[1] + v[3] <= full[3] + 0.5
+            })
+            .unwrap_or(full);
+        let (w, h) = (
+            vp[2].min(full[2] - vp[0]).max(1.0),
+            vp[3].min(full[3] - vp[1]).max(1.0),
+        );
         let eye = camera.eye();
         // key light from the upper front-left of the camera
-        let light = (Vec3::new(0.0, 1.0, 0.0) * 1.4 + (eye - camera.target).normalize_or(Vec3::Z)
+        let light = (Vec3::new(0.0, 1.0, 0.0) * 1.4
+            + (eye - camera.target).normalize_or(Vec3::Z)
             + Vec3::new(-0.4, 0.0, 0.0))
         .normalize_or(Vec3::Y);
         let uniforms = ViewUniforms {
-            clip_from_world: camera
-                .clip_from_world(w as f32 / h as f32)
-                .to_cols_array_2d(),
+            clip_from_world: camera.clip_from_world(w / h).to_cols_array_2d(),
             eye: eye.extend(1.0).to_array(),
             light_dir: light.extend(0.0).to_array(),
-            viewport: [w as f32, h as f32, options.point_radius_px.max(0.5), 0.0],
+            viewport: [w, h, options.point_radius_px.max(0.5), 0.0],
         };
         gpu.queue
             .write_buffer(&self.view_buffer, 0, bytemuck::bytes_of(&uniforms));
@@ -687,6 +708,7 @@ impl SceneRenderer {
             occlusion_query_set: None,
             multiview_mask: None,
         });
+        pass.set_viewport(vp[0], vp[1], w, h, 0.0, 1.0);
         pass.set_bind_group(0, &self.view_group, &[]);
         let draw_mesh = |pass: &mut wgpu::RenderPass<'_>, m: &GpuMesh, mat: &wgpu::BindGroup| {
             if m.index_count == 0 {
@@ -734,7 +756,12 @@ impl SceneRenderer {
     }
 }
 
-fn upload_mesh(gpu: &Gpu, label: &str, vertices: &[MeshVertex], indices: &[u32]) -> Option<GpuMesh> {
+fn upload_mesh(
+    gpu: &Gpu,
+    label: &str,
+    vertices: &[MeshVertex],
+    indices: &[u32],
+) -> Option<GpuMesh> {
     if vertices.is_empty() || indices.is_empty() {
         return None;
     }
@@ -795,7 +822,10 @@ fn write_lines(gpu: &Gpu, slot: &mut Option<GpuLines>, label: &str, lines: &[Lin
 fn grid_lines(gpu: &Gpu, y: f32, center: Vec3) -> GpuLines {
     let half = 20i32;
     let step = 0.1f32;
-    let (cx, cz) = ((center.x / 0.5).round() * 0.5, (center.z / 0.5).round() * 0.5);
+    let (cx, cz) = (
+        (center.x / 0.5).round() * 0.5,
+        (center.z / 0.5).round() * 0.5,
+    );
     let mut v = Vec::new();
     for i in -half..=half {
         let major = i % 5 == 0;
@@ -904,15 +934,22 @@ pub fn render_offscreen(
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("offscreen encoder"),
             });
-        renderer.render(gpu, &mut encoder, &view, &targets, camera, &scene.options);
+        renderer.render(
+            gpu,
+            &mut encoder,
+            &view,
+            &targets,
+            camera,
+            &scene.options,
+            None,
+        );
         gpu.queue.submit([encoder.finish()]);
         (texture, targets)
     })?;
     let bytes = read_texture(gpu, &texture, 4)?;
     drop(targets);
-    image::RgbaImage::from_raw(width, height, bytes).ok_or_else(|| GpuError::Readback(
-        "readback size does not match the image".into(),
-    ))
+    image::RgbaImage::from_raw(width, height, bytes)
+        .ok_or_else(|| GpuError::Readback("readback size does not match the image".into()))
 }
 
 /// Offscreen entry for `tryon drape --screenshot OUT.png`: a headless device, the camera framed

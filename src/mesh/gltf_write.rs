@@ -66,7 +66,9 @@ pub fn glb_bytes(mesh: &TriMesh, uvs: Option<&[[f32; 2]]>) -> Result<Vec<u8>, Gl
     }
     if mesh.positions.iter().any(|p| !p.is_finite()) || mesh.normals.iter().any(|p| !p.is_finite())
     {
-        return Err(GlbWriteError::InvalidMesh("non-finite position or normal".into()));
+        return Err(GlbWriteError::InvalidMesh(
+            "non-finite position or normal".into(),
+        ));
     }
     if let Some(bad) = mesh.triangles.iter().flatten().find(|&&i| i as usize >= n) {
         return Err(GlbWriteError::InvalidMesh(format!(
@@ -90,9 +92,13 @@ pub fn glb_bytes(mesh: &TriMesh, uvs: Option<&[[f32; 2]]>) -> Result<Vec<u8>, Gl
             bin.extend_from_slice(&v.to_le_bytes());
         }
     }
-    views.push(json!({"buffer": 0, "byteOffset": off, "byteLength": bin.len() - off, "target": 34962}));
-    accessors.push(json!({"bufferView": 0, "componentType": 5126, "count": n, "type": "VEC3",
-        "min": lo, "max": hi}));
+    views.push(
+        json!({"buffer": 0, "byteOffset": off, "byteLength": bin.len() - off, "target": 34962}),
+    );
+    accessors.push(
+        json!({"bufferView": 0, "componentType": 5126, "count": n, "type": "VEC3",
+        "min": lo, "max": hi}),
+    );
     // NORMAL
     let off = bin.len();
     for p in &mesh.normals {
@@ -100,7 +106,9 @@ pub fn glb_bytes(mesh: &TriMesh, uvs: Option<&[[f32; 2]]>) -> Result<Vec<u8>, Gl
             bin.extend_from_slice(&v.to_le_bytes());
         }
     }
-    views.push(json!({"buffer": 0, "byteOffset": off, "byteLength": bin.len() - off, "target": 34962}));
+    views.push(
+        json!({"buffer": 0, "byteOffset": off, "byteLength": bin.len() - off, "target": 34962}),
+    );
     accessors.push(json!({"bufferView": 1, "componentType": 5126, "count": n, "type": "VEC3"}));
     let mut attributes = json!({"POSITION": 0, "NORMAL": 1});
     // TEXCOORD_0
@@ -114,9 +122,12 @@ pub fn glb_bytes(mesh: &TriMesh, uvs: Option<&[[f32; 2]]>) -> Result<Vec<u8>, Gl
             bin.extend_from_slice(&t[1].to_le_bytes());
         }
         let vi = views.len();
-        views.push(json!({"buffer": 0, "byteOffset": off, "byteLength": bin.len() - off, "target": 34962}));
+        views.push(
+            json!({"buffer": 0, "byteOffset": off, "byteLength": bin.len() - off, "target": 34962}),
+        );
         attributes["TEXCOORD_0"] = json!(accessors.len());
-        accessors.push(json!({"bufferView": vi, "componentType": 5126, "count": n, "type": "VEC2"}));
+        accessors
+            .push(json!({"bufferView": vi, "componentType": 5126, "count": n, "type": "VEC2"}));
     }
     // indices
     let off = bin.len();
@@ -129,10 +140,14 @@ pub fn glb_bytes(mesh: &TriMesh, uvs: Option<&[[f32; 2]]>) -> Result<Vec<u8>, Gl
         }
     }
     let vi = views.len();
-    views.push(json!({"buffer": 0, "byteOffset": off, "byteLength": bin.len() - off, "target": 34963}));
+    views.push(
+        json!({"buffer": 0, "byteOffset": off, "byteLength": bin.len() - off, "target": 34963}),
+    );
     let ia = accessors.len();
-    accessors.push(json!({"bufferView": vi, "componentType": if small {5123} else {5125},
-        "count": mesh.triangles.len() * 3, "type": "SCALAR"}));
+    accessors.push(
+        json!({"bufferView": vi, "componentType": if small {5123} else {5125},
+        "count": mesh.triangles.len() * 3, "type": "SCALAR"}),
+    );
     pad4(&mut bin, 0);
     let doc = json!({
         "asset": {"version": "2.0", "generator": "tryon"},

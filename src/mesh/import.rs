@@ -223,7 +223,9 @@ pub fn load_mesh(path: &Path, units: Units) -> Result<LoadedMesh, ImportError> {
         "fbx" | "dae" | "blend" | "stl" | "ply" | "usd" | "usdz" | "3ds" | "abc" => {
             return Err(ImportError::NotAMeshFormat {
                 path: path.into(),
-                reason: format!(".{ext} files are not supported; convert to glTF/GLB (e.g. with Blender)"),
+                reason: format!(
+                    ".{ext} files are not supported; convert to glTF/GLB (e.g. with Blender)"
+                ),
             })
         }
         _ => {
@@ -502,11 +504,16 @@ fn check_glb_frame(path: &Path, b: &[u8]) -> Result<(), ImportError> {
             .map(|s| u32::from_le_bytes([s[0], s[1], s[2], s[3]]))
     };
     if b.len() < 20 {
-        return Err(bad(format!("only {} bytes, a GLB header needs 20", b.len())));
+        return Err(bad(format!(
+            "only {} bytes, a GLB header needs 20",
+            b.len()
+        )));
     }
     let version = u32_at(4).unwrap_or(0);
     if version != 2 {
-        return Err(bad(format!("GLB version {version}, only version 2 is supported")));
+        return Err(bad(format!(
+            "GLB version {version}, only version 2 is supported"
+        )));
     }
     let total = u32_at(8).unwrap_or(0) as usize;
     if total > b.len() {
@@ -608,7 +615,11 @@ fn gltf_load(path: &Path, bytes: &[u8]) -> Result<RawMesh, ImportError> {
             return Err(ImportError::Malformed {
                 path: path.into(),
                 format: "glTF",
-                detail: format!("invalid document ({} problems): {}", errs.len(), list.join("; ")),
+                detail: format!(
+                    "invalid document ({} problems): {}",
+                    errs.len(),
+                    list.join("; ")
+                ),
             });
         }
         Err(e) => {
@@ -659,9 +670,8 @@ fn gltf_load(path: &Path, bytes: &[u8]) -> Result<RawMesh, ImportError> {
         ..
     } = ctx;
     if skipped_modes > 0 {
-        out.warnings.push(format!(
-            "skipped {skipped_modes} point/line primitive(s)"
-        ));
+        out.warnings
+            .push(format!("skipped {skipped_modes} point/line primitive(s)"));
     }
     if degenerate > 0 {
         out.warnings.push(format!(
@@ -752,7 +762,10 @@ impl GltfCtx<'_> {
                 world[i] = Some(m);
             }
         }
-        Ok(world.into_iter().map(|m| m.unwrap_or(Mat4::IDENTITY)).collect())
+        Ok(world
+            .into_iter()
+            .map(|m| m.unwrap_or(Mat4::IDENTITY))
+            .collect())
     }
 
     fn load_scene(&mut self, doc: &gltf::Document) -> Result<(), ImportError> {
@@ -868,7 +881,10 @@ impl GltfCtx<'_> {
                 let v: Vec<Vec3> = rows(&raw, 3)
                     .map(|r| Vec3::new(r[0] as f32, r[1] as f32, r[2] as f32))
                     .collect();
-                if v.len() == nv && v.iter().all(|n| n.is_finite() && n.length_squared() > 1e-12) {
+                if v.len() == nv
+                    && v.iter()
+                        .all(|n| n.is_finite() && n.length_squared() > 1e-12)
+                {
                     Some(v)
                 } else {
                     None
@@ -997,9 +1013,7 @@ impl GltfCtx<'_> {
                 continue;
             }
             let t = if flip { [t[0], t[2], t[1]] } else { t };
-            self.out
-                .triangles
-                .push(t.map(|i| (base + i) as u32));
+            self.out.triangles.push(t.map(|i| (base + i) as u32));
         }
         Ok(())
     }
@@ -1017,9 +1031,7 @@ impl GltfCtx<'_> {
                 let raw = read_accessor(&acc, &self.buffers)
                     .map_err(|e| self.malformed(format!("{what} inverseBindMatrices: {e}")))?;
                 if raw.dims != 16 {
-                    return Err(self.malformed(format!(
-                        "{what}: inverseBindMatrices must be MAT4"
-                    )));
+                    return Err(self.malformed(format!("{what}: inverseBindMatrices must be MAT4")));
                 }
                 rows(&raw, 16)
                     .map(|r| {
@@ -1206,7 +1218,9 @@ fn read_accessor(acc: &gltf::Accessor, buffers: &[&[u8]]) -> Result<AccessorData
             return Ok(Vec::new());
         }
         if stride < es {
-            return Err(format!("byteStride {stride} smaller than the element size {es}"));
+            return Err(format!(
+                "byteStride {stride} smaller than the element size {es}"
+            ));
         }
         let last = (n - 1)
             .checked_mul(stride)
