@@ -90,6 +90,7 @@ fn main() -> anyhow::Result<()> {
     let mut dump: Vec<u32> = vec![0];
     let mut out = PathBuf::from("/tmp/garment_views");
     let mut every = 10u32;
+    let mut sets = serde_json::Map::new();
     while let Some(a) = args.next() {
         let mut val = || args.next().ok_or_else(|| anyhow::anyhow!("{a} needs a value"));
         match a.as_str() {
@@ -98,12 +99,18 @@ fn main() -> anyhow::Result<()> {
             "--every" => every = val()?.parse()?,
             "--dump" => dump = val()?.split(',').filter_map(|s| s.parse().ok()).collect(),
             "--out" => out = PathBuf::from(val()?),
+            "--set" => {
+                let kv = val()?;
+                let (k, v) = kv.split_once('=').ok_or_else(|| anyhow::anyhow!("--set KEY=VALUE"))?;
+                sets.insert(k.to_string(), serde_json::from_str(v)?);
+            }
             _ => files.push(PathBuf::from(a)),
         }
     }
     anyhow::ensure!(files.len() == 2, "usage: garment_views AVATAR PATTERN [options]");
     std::fs::create_dir_all(&out)?;
-    let params = SimParams { particle_spacing_m: spacing, ..SimParams::default() };
+    sets.insert("particle_spacing_m".into(), serde_json::json!(spacing));
+    let params: SimParams = serde_json::from_value(serde_json::Value::Object(sets))?;
     let wall = Instant::now();
     let scene = Scene::load(&files[0], "m", &GarmentSpec::Pattern(files[1].clone()), &params)?;
     let maps = tryon::bake::bake_cpu(&scene.body, params.epsilon_m, params.map_size)?;

@@ -3,6 +3,8 @@
 //!
 //! `cargo run --no-default-features --release --example mannequin_views -- [--asset assets/mannequin.glb] [--out DIR] [FILE...]`
 
+#![allow(clippy::unwrap_used)]
+
 use std::path::{Path, PathBuf};
 
 use glam::Vec3;

@@ -50,12 +50,13 @@ pub struct SimParams {
     /// Body offset along vertex normals before baking (paper §3), metres. Default: 0.005. The
     /// paper used 0.01 in its model units; 5 mm suits a human in metres (Marvelous uses 3 mm).
     pub epsilon_m: f32,
-    /// Friction coefficient C_fric of Eq. (5), 0..1. Default: 0.3.
+    /// Friction coefficient C_fric of Eq. (5), 0..1; also the Coulomb cone of the slide.
+    /// Default: 0.6 (cotton on skin is about 0.5-0.7; 0.3 lets a sheet slide off the bunny).
     pub friction: f32,
     /// Restitution coefficient C_res of Eq. (5), 0..1. Default: 0.0.
     pub restitution: f32,
     /// Continuous mode: after the contact, keep the tangential part of the remaining motion
-    /// (scaled by 1 - friction) so cloth can slide on the pixel-staircase surface. Off gives the
+    /// (Coulomb friction) so cloth can slide on the pixel-staircase surface. Off gives the
     /// paper's pure `P ← C_p`. Default: true.
     pub slide: bool,
     /// Stretch spring stiffness (tension only), newtons per metre of elongation. Default: 60.
@@ -95,7 +96,7 @@ impl Default for SimParams {
             collision: CollisionMode::Continuous,
             map_size: 1024,
             epsilon_m: 0.005,
-            friction: 0.3,
+            friction: 0.6,
             restitution: 0.0,
             slide: true,
             stretch_stiffness_n_per_m: 60.0,

@@ -1,5 +1,7 @@
 //! Avatar import, topology facts and default-mannequin tests against real files and broken inputs.
 
+#![allow(clippy::unwrap_used)]
+
 use std::path::{Path, PathBuf};
 
 use tryon::mesh::import::{inspect_avatar_json, load_mesh, ImportError, Units};
@@ -91,12 +93,9 @@ fn cesium_man_stands_in_bind_pose() {
     assert_eq!(f.triangles, 4_672);
     assert!((f.height_m - 1.507).abs() < 0.01, "height {}", f.height_m);
     assert!(f.bbox_min_m[1].abs() < 0.02, "feet near y=0: {f:?}");
-    // upright: taller than wide or deep
+    // upright: Y is the tallest axis (arms in A-pose make it wide, but it is thin along Z)
     let size = [0, 1, 2].map(|k| f.bbox_max_m[k] - f.bbox_min_m[k]);
-    assert!(
-        size[1] > 1.5 * size[0] && size[1] > 1.5 * size[2],
-        "{size:?}"
-    );
+    assert!(size[1] > size[0] && size[1] > 4.0 * size[2], "{size:?}");
 }
 
 #[test]
@@ -193,7 +192,7 @@ fn glb_writer_round_trips() {
     assert_eq!((f.vertices, f.triangles), (4, 4));
     assert!(f.is_closed_manifold());
     assert!(!l.skinned);
-    assert!(l.warnings.iter().any(|w| w.contains("implausible")));
+    assert!(l.warnings.is_empty(), "{:?}", l.warnings);
 }
 
 #[test]
@@ -266,7 +265,17 @@ fn broken_inputs_give_clear_errors() {
     let p = d.join("badidx.obj");
     std::fs::write(&p, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n").unwrap();
     let (e, _) = expect_err(&p, Units::M);
-    assert!(matches!(e, ImportError::IndexOutOfRange { .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            ImportError::IndexOutOfRange {
+                index: 9,
+                count: 3,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     // NaN vertex
     let p = d.join("nan.obj");
     std::fs::write(&p, "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use tryon::garment::curve::EdgeCurve;
 use tryon::garment::pattern::{parse_pattern, PatternError};
 use tryon::garment::{
-    build_garment, load_garment, panel_curves, read_pattern, reference_body_aabb, sew, Garment,
+    build_garment, build_garment_with, load_garment, panel_curves, read_pattern, reference_body_aabb, sew, Garment,
 };
 use tryon::{Aabb, SimParams};
 
@@ -101,7 +101,8 @@ fn every_shared_pattern_meshes_with_the_exact_area() {
     let body = reference_body_aabb();
     for f in &files {
         let pattern = read_pattern(f).unwrap_or_else(|e| panic!("{e}"));
-        let (g, infos) = build_garment(&pattern, &body, 0.01).unwrap_or_else(|e| panic!("{e}"));
+        let (g, infos) =
+            build_garment_with(&pattern, &body, 0.01, false).unwrap_or_else(|e| panic!("{e}"));
         let u = pattern.units_in_meter;
         let mut worst_rel = 0.0f64;
         let (mut exact_total, mut mesh_total) = (0.0, 0.0);
@@ -139,6 +140,16 @@ fn every_shared_pattern_meshes_with_the_exact_area() {
         }
         // placed 3D area equals flat area (rigid placement at the reference body)
         assert!(((g.area_m2() - mesh_total) / mesh_total).abs() < 1e-4);
+        // the pre-wrap bends panels but keeps their area within a few per cent
+        let (w, _) = build_garment(&pattern, &body, 0.01).unwrap_or_else(|e| panic!("{e}"));
+        let wrapped_rel = (w.area_m2() - mesh_total) / mesh_total;
+        assert!(
+            wrapped_rel.abs() < 0.15,
+            "{}: wrapped area off by {:.1}%",
+            f.display(),
+            wrapped_rel * 100.0
+        );
+        println!("  wrapped area {:+.2}%, initial seam gap {:.0} mm (flat {:.0} mm)", wrapped_rel * 100.0, w.max_seam_gap_mm(), g.max_seam_gap_mm());
         println!(
             "{:<40} panels {:2} stitches {:2} particles {:6} triangles {:6} seams {:5} area {:.4} m2 worst panel area err {:.4}% total err {:.4}% min angle {:.1} deg initial seam gap {:.0} mm",
             f.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),

@@ -20,6 +20,8 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Open the interactive viewer (the default without a subcommand).
+    View(ViewArgs),
     /// Drape a garment on an avatar headlessly and report timings and accuracy.
     Drape(drape::DrapeArgs),
     /// Bake the four body maps (front/back depth and normal) to PNG files.
@@ -35,7 +37,8 @@ enum Command {
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        None => anyhow::bail!("the viewer is not built yet: use `tryon drape --help`"),
+        None => view(ViewArgs::default()),
+        Some(Command::View(a)) => view(a),
         Some(Command::Drape(a)) => drape::run(a),
         Some(Command::Bake(a)) => bake::run(a),
         Some(Command::Inspect(a)) => inspect::run(a),
@@ -52,4 +55,29 @@ pub fn print_stdout(text: &str) -> anyhow::Result<()> {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
         r => Ok(r?),
     }
+}
+
+/// Options of `tryon view`.
+#[derive(Debug, Default, clap::Args)]
+struct ViewArgs {
+    /// Avatar to open (.glb, .gltf, .obj); default: the last one used, else the bundled mannequin.
+    #[arg(long)]
+    avatar: Option<std::path::PathBuf>,
+    /// Garment: pattern .json or sheet[:N]; default: the last one used, else the bundled t-shirt.
+    #[arg(long)]
+    garment: Option<String>,
+}
+
+#[cfg(feature = "viewer")]
+fn view(a: ViewArgs) -> anyhow::Result<()> {
+    let garment = match a.garment {
+        Some(g) => Some(g.parse().map_err(|e: String| anyhow::anyhow!(e))?),
+        None => None,
+    };
+    tryon::app::run(tryon::app::AppOptions { avatar: a.avatar, garment, ..Default::default() })
+}
+
+#[cfg(not(feature = "viewer"))]
+fn view(_: ViewArgs) -> anyhow::Result<()> {
+    anyhow::bail!("this build has no viewer (built without the `viewer` feature); use the headless commands, e.g. `tryon drape --help`")
 }

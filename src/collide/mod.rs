@@ -46,12 +46,18 @@ pub fn collide_particles(
             continue;
         }
         if let Detection::Inside(c) = detect(maps, mode, prev[i], pos[i]) {
-            pos[i] = if slide && mode == CollisionMode::Continuous {
-                response::slide(maps, c.point, pos[i], c.normal, friction)
+            if slide && mode == CollisionMode::Continuous {
+                let (q, stuck) = response::slide(maps, c.point, pos[i], c.normal, friction);
+                pos[i] = q;
+                vel[i] = if stuck {
+                    response::stick(vel[i], c.normal, restitution)
+                } else {
+                    response::respond(vel[i], c.normal, friction, restitution)
+                };
             } else {
-                c.point
-            };
-            vel[i] = response::respond(vel[i], c.normal, friction, restitution);
+                pos[i] = c.point;
+                vel[i] = response::respond(vel[i], c.normal, friction, restitution);
+            }
             in_contact[i] = true;
             stats.contacts += 1;
             if c.kind == ContactKind::NearestZ {

@@ -4,28 +4,48 @@
 use super::{detect::is_inside, BodyMaps};
 use glam::Vec3;
 
-/// Position response with sliding: from the contact `c` (on the ε surface), keep the tangential
-/// part of the remaining motion `p - c`, scaled by `1 - friction` like the velocity in Eq. (5).
-/// The paper puts the particle at `C_p` itself; on a depth map, whose surface is a staircase of
-/// pixels, a particle resting on a slope then re-enters the next stair at `t ≈ 0` every step and
-/// can never slide (seams stay open, drapes stick). If the slid point tests inside, it is moved
-/// out along `n` by up to three pixels; if that fails the particle stays at `c`.
+/// Position response with sliding and Coulomb stick, for the continuous mode. From the contact
+/// `c` (on the ε surface), the remaining motion `p - c` splits into a normal part `r_n` (into the
+/// body) and a tangential part `r_t`. If `|r_t| <= friction · |r_n|` the particle sticks at `c`
+/// (static friction: the tangential push is inside the friction cone); otherwise it keeps
+/// `r_t` shortened by `friction · |r_n|` (kinetic friction). Returns the new position and
+/// whether it stuck.
+///
+/// Why: the paper puts the particle at `C_p` itself. A depth map's surface is a staircase of
+/// pixels, so a particle resting on a slope re-enters the next stair at `t ≈ 0` every step and
+/// can never slide (seams stay open, drapes hang on every stair). If the slid point tests
+/// inside, it is moved out along `n` by up to three pixels; if that fails it stays at `c`.
 #[inline]
-pub fn slide(maps: &BodyMaps, c: Vec3, p: Vec3, n: Vec3, friction: f32) -> Vec3 {
+pub fn slide(maps: &BodyMaps, c: Vec3, p: Vec3, n: Vec3, friction: f32) -> (Vec3, bool) {
     let rem = p - c;
-    let tangential = rem - rem.dot(n) * n;
-    if tangential.length_squared() <= 0.0 || friction >= 1.0 {
-        return c;
+    let rn = rem.dot(n);
+    let tangential = rem - rn * n;
+    let t_len = tangential.length();
+    let cone = friction * (-rn).max(0.0);
+    if t_len <= cone || t_len <= 0.0 {
+        return (c, true);
     }
     let step = maps.frame.pixel_m(maps.size);
-    let mut q = c + (1.0 - friction) * tangential;
+    let mut q = c + tangential * (1.0 - cone / t_len);
     for _ in 0..4 {
         if !is_inside(maps, q) {
-            return q;
+            return (q, false);
         }
         q += step * n;
     }
-    c
+    (c, true)
+}
+
+/// Velocity of a particle that sticks (static friction): no tangential motion, the normal part
+/// reflected by `restitution` when it points into the body.
+#[inline]
+pub fn stick(v: Vec3, normal: Vec3, restitution: f32) -> Vec3 {
+    let vn = v.dot(normal);
+    if vn < 0.0 {
+        -restitution * vn * normal
+    } else {
+        vn * normal
+    }
 }
 
 /// Eq. (5): `V' = (1 - C_fric)(V - V_n) - C_res V_n`, `V_n = (V·N) N`.

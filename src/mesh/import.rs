@@ -132,7 +132,7 @@ pub enum ImportError {
         reason: String,
     },
     /// The glTF requires an extension that changes how geometry is stored and that we cannot decode.
-    #[error("{}: requires glTF extension {extension}, which tryon cannot decode; re-export without it (for example `gltf-transform copy in.glb out.glb` or turn off mesh compression in the exporter)", .path.display())]
+    #[error("{}: requires glTF extension {extension}, which tryon cannot decode; re-export the avatar with mesh compression (Draco / meshopt) turned off in the exporter", .path.display())]
     UnsupportedExtension {
         /// The file.
         path: PathBuf,
@@ -384,6 +384,7 @@ fn panic_text(e: &(dyn std::any::Any + Send)) -> String {
 // OBJ
 
 fn obj_load(path: &Path, bytes: &[u8]) -> Result<RawMesh, ImportError> {
+    #[allow(clippy::needless_update)] // other tobj features add fields
     let opts = tobj::LoadOptions {
         triangulate: true,
         single_index: false,
@@ -402,13 +403,17 @@ fn obj_load(path: &Path, bytes: &[u8]) -> Result<RawMesh, ImportError> {
         Ok(Ok((models, _materials))) => models,
         Ok(Err(e)) => {
             return Err(match e {
-                tobj::LoadError::FaceVertexOutOfBounds => ImportError::IndexOutOfRange {
-                    path: path.into(),
-                    index: 0,
-                    count: 0,
-                    context: "an OBJ face (`f` line refers to a vertex that does not exist; indices are 1-based)"
-                        .into(),
-                },
+                tobj::LoadError::FaceVertexOutOfBounds => {
+                    let (index, count, line) = obj_find_bad_index(bytes);
+                    ImportError::IndexOutOfRange {
+                        path: path.into(),
+                        index,
+                        count,
+                        context: format!(
+                            "OBJ face on line {line} (indices are 1-based, negative ones relative)"
+                        ),
+                    }
+                }
                 other => ImportError::Malformed {
                     path: path.into(),
                     format: "OBJ",
@@ -476,6 +481,36 @@ fn obj_load(path: &Path, bytes: &[u8]) -> Result<RawMesh, ImportError> {
         skinned: false,
         warnings: Vec::new(),
     })
+}
+
+/// Finds the first face vertex index that does not exist: (index as written, vertices so far,
+/// 1-based line number). Only used to word the error tobj reports without details.
+fn obj_find_bad_index(bytes: &[u8]) -> (u64, usize, usize) {
+    let text = String::from_utf8_lossy(bytes);
+    let mut nv = 0usize;
+    for (ln, line) in text.lines().enumerate() {
+        let mut it = line.split_whitespace();
+        match it.next() {
+            Some("v") => nv += 1,
+            Some("f") => {
+                for tok in it {
+                    let first = tok.split('/').next().unwrap_or("");
+                    if let Ok(i) = first.parse::<i64>() {
+                        let ok = if i > 0 {
+                            i as usize <= nv
+                        } else {
+                            i < 0 && i.unsigned_abs() as usize <= nv
+                        };
+                        if !ok {
+                            return (i.unsigned_abs(), nv, ln + 1);
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    (0, nv, 0)
 }
 
 // ---------------------------------------------------------------------------------------------
