@@ -15,7 +15,14 @@ use tryon::sim::Simulation;
 use tryon::{SimParams, TriMesh};
 
 /// Orthographic render of body and garment; `side` looks along -X, else along -Z.
-fn render(body: &TriMesh, cloth_pos: &[Vec3], cloth_tris: &[[u32; 3]], side: bool, px_h: u32, path: &Path) {
+fn render(
+    body: &TriMesh,
+    cloth_pos: &[Vec3],
+    cloth_tris: &[[u32; 3]],
+    side: bool,
+    px_h: u32,
+    path: &Path,
+) {
     let mut b = body.aabb();
     for p in cloth_pos {
         b.grow(*p);
@@ -23,7 +30,11 @@ fn render(body: &TriMesh, cloth_pos: &[Vec3], cloth_tris: &[[u32; 3]], side: boo
     let b = b.padded(0.02);
     let u_of = |p: Vec3| if side { p.z } else { p.x };
     let w_of = |p: Vec3| if side { p.x } else { p.z };
-    let (umin, umax) = if side { (b.min.z, b.max.z) } else { (b.min.x, b.max.x) };
+    let (umin, umax) = if side {
+        (b.min.z, b.max.z)
+    } else {
+        (b.min.x, b.max.x)
+    };
     let scale = px_h as f32 / b.size().y;
     let w = ((umax - umin) * scale).ceil() as u32;
     let h = px_h;
@@ -35,7 +46,13 @@ fn render(body: &TriMesh, cloth_pos: &[Vec3], cloth_tris: &[[u32; 3]], side: boo
         let nv = if side { Vec3::new(-n.z, n.y, n.x) } else { n };
         let facing = nv.z >= 0.0;
         let shade = (0.3 + 0.7 * nv.dot(light).abs()).min(1.0);
-        let s = p.map(|q| ((u_of(q) - umin) * scale, (b.max.y - q.y) * scale, w_of(q) * if side { -1.0 } else { 1.0 }));
+        let s = p.map(|q| {
+            (
+                (u_of(q) - umin) * scale,
+                (b.max.y - q.y) * scale,
+                w_of(q) * if side { -1.0 } else { 1.0 },
+            )
+        });
         let minx = s.iter().map(|v| v.0).fold(f32::INFINITY, f32::min).max(0.0) as u32;
         let maxx = (s.iter().map(|v| v.0).fold(0.0, f32::max).ceil() as u32).min(w - 1);
         let miny = s.iter().map(|v| v.1).fold(f32::INFINITY, f32::min).max(0.0) as u32;
@@ -47,7 +64,9 @@ fn render(body: &TriMesh, cloth_pos: &[Vec3], cloth_tris: &[[u32; 3]], side: boo
         for y in miny..=maxy {
             for x in minx..=maxx {
                 let (px, py) = (x as f32 + 0.5, y as f32 + 0.5);
-                let e = |a: (f32, f32, f32), b: (f32, f32, f32)| (b.0 - a.0) * (py - a.1) - (px - a.0) * (b.1 - a.1);
+                let e = |a: (f32, f32, f32), b: (f32, f32, f32)| {
+                    (b.0 - a.0) * (py - a.1) - (px - a.0) * (b.1 - a.1)
+                };
                 let w0 = e(s[1], s[2]) / area;
                 let w1 = e(s[2], s[0]) / area;
                 let w2 = e(s[0], s[1]) / area;
@@ -92,7 +111,10 @@ fn main() -> anyhow::Result<()> {
     let mut every = 10u32;
     let mut sets = serde_json::Map::new();
     while let Some(a) = args.next() {
-        let mut val = || args.next().ok_or_else(|| anyhow::anyhow!("{a} needs a value"));
+        let mut val = || {
+            args.next()
+                .ok_or_else(|| anyhow::anyhow!("{a} needs a value"))
+        };
         match a.as_str() {
             "--frames" => frames = val()?.parse()?,
             "--spacing" => spacing = val()?.parse()?,
@@ -101,20 +123,33 @@ fn main() -> anyhow::Result<()> {
             "--out" => out = PathBuf::from(val()?),
             "--set" => {
                 let kv = val()?;
-                let (k, v) = kv.split_once('=').ok_or_else(|| anyhow::anyhow!("--set KEY=VALUE"))?;
+                let (k, v) = kv
+                    .split_once('=')
+                    .ok_or_else(|| anyhow::anyhow!("--set KEY=VALUE"))?;
                 sets.insert(k.to_string(), serde_json::from_str(v)?);
             }
             _ => files.push(PathBuf::from(a)),
         }
     }
-    anyhow::ensure!(files.len() == 2, "usage: garment_views AVATAR PATTERN [options]");
+    anyhow::ensure!(
+        files.len() == 2,
+        "usage: garment_views AVATAR PATTERN [options]"
+    );
     std::fs::create_dir_all(&out)?;
     sets.insert("particle_spacing_m".into(), serde_json::json!(spacing));
     let params: SimParams = serde_json::from_value(serde_json::Value::Object(sets))?;
     let wall = Instant::now();
-    let scene = Scene::load(&files[0], "m", &GarmentSpec::Pattern(files[1].clone()), &params)?;
+    let scene = Scene::load(
+        &files[0],
+        "m",
+        &GarmentSpec::Pattern(files[1].clone()),
+        &params,
+    )?;
     let maps = tryon::bake::bake_cpu(&scene.body, params.epsilon_m, params.map_size)?;
-    let stem = files[1].file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+    let stem = files[1]
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
     let mut sim = Simulation::new(scene.cloth, maps, params.clone());
     sim.weld = scene.weld;
     let exact = ExactBody::new(&scene.body);
@@ -131,7 +166,14 @@ fn main() -> anyhow::Result<()> {
         if dump.contains(&f) {
             for side in [false, true] {
                 let name = format!("{stem}-{f:04}-{}.png", if side { "side" } else { "front" });
-                render(&scene.body, &sim.cloth.pos, &sim.cloth.triangles, side, 700, &out.join(name));
+                render(
+                    &scene.body,
+                    &sim.cloth.pos,
+                    &sim.cloth.triangles,
+                    side,
+                    700,
+                    &out.join(name),
+                );
             }
         }
         if f % every == 0 || f == frames {

@@ -23,3 +23,4 @@ pub mod gpu;
 pub mod bench;
 #[cfg(feature = "viewer")]
 pub mod app;
+pub mod export;

@@ -11,7 +11,8 @@ use std::path::{Path, PathBuf};
 use tryon::garment::curve::EdgeCurve;
 use tryon::garment::pattern::{parse_pattern, PatternError};
 use tryon::garment::{
-    build_garment, build_garment_with, load_garment, panel_curves, read_pattern, reference_body_aabb, sew, Garment,
+    build_garment, build_garment_with, load_garment, panel_curves, read_pattern,
+    reference_body_aabb, sew, Garment,
 };
 use tryon::{Aabb, SimParams};
 
@@ -149,7 +150,12 @@ fn every_shared_pattern_meshes_with_the_exact_area() {
             f.display(),
             wrapped_rel * 100.0
         );
-        println!("  wrapped area {:+.2}%, initial seam gap {:.0} mm (flat {:.0} mm)", wrapped_rel * 100.0, w.max_seam_gap_mm(), g.max_seam_gap_mm());
+        println!(
+            "  wrapped area {:+.2}%, initial seam gap {:.0} mm (flat {:.0} mm)",
+            wrapped_rel * 100.0,
+            w.max_seam_gap_mm(),
+            g.max_seam_gap_mm()
+        );
         println!(
             "{:<40} panels {:2} stitches {:2} particles {:6} triangles {:6} seams {:5} area {:.4} m2 worst panel area err {:.4}% total err {:.4}% min angle {:.1} deg initial seam gap {:.0} mm",
             f.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),

@@ -1,14 +1,21 @@
 //! The desktop viewer: a winit 0.30 window, wgpu surface, the scene renderer and egui panels.
 //!
-//! Logic and drawing are separate: [`model::Model`] holds the scene and simulation and applies
+//! Logic and drawing are separate: [`worker`] simulates on its own thread and publishes
+//! snapshots; [`model::Model`] holds the scene, talks to the worker and applies
 //! [`model::Command`]s; [`ui`] draws the panels and returns commands; this file is the shell
-//! (events, surface, frame pacing). When paused and idle the loop waits for events
-//! (`ControlFlow::Wait`); it only redraws continuously while simulating or while egui animates.
+//! (events, surface, frame pacing, screenshots). Each simulation is rendered into its own
+//! texture ([`LaneView`]) that egui shows in the 3D view, one or two side by side.
+//!
+//! The loop always waits for events (`ControlFlow::Wait`): the worker wakes it with a user event
+//! when it publishes a frame, so the UI redraws at the simulation's rate or on input, and
+//! sleeps when the simulation is paused or at rest.
 
 pub mod model;
+pub mod picture;
 pub mod ui;
+pub mod worker;
 
-use crate::gpu::render::{supported_samples, RenderTargets, SceneRenderer};
+use crate::gpu::render::{supported_samples, RenderTargets, SceneRenderer, OFFSCREEN_FORMAT};
 use crate::gpu::{render::ClothDraw, Gpu};
 use crate::scene::GarmentSpec;
 use anyhow::Context as _;
@@ -34,6 +41,24 @@ pub struct AppOptions {
     pub any_thread: bool,
     /// Initial window size in logical pixels (default 1600 × 960).
     pub window_size: Option<(u32, u32)>,
+    /// Take one screenshot (as the button does) this long after start; also read from
+    /// `TRYON_SCREENSHOT_AFTER_S`.
+    pub screenshot_after: Option<Duration>,
+}
+
+/// What the simulation thread sends the event loop.
+#[derive(Debug, Clone, Copy)]
+pub enum UserEvent {
+    /// A new snapshot is ready.
+    Snapshot,
+}
+
+fn env_seconds(name: &str) -> Option<Duration> {
+    std::env::var(name)
+        .ok()
+        .and_then(|s| s.parse::<f64>().ok())
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .map(Duration::from_secs_f64)
 }
 
 /// Opens the viewer window and runs until it is closed.
@@ -49,7 +74,7 @@ pub fn run(opts: AppOptions) -> anyhow::Result<()> {
              run under a virtual display: `Xvfb :99 & DISPLAY=:99 tryon`"
         );
     }
-    let mut builder = EventLoop::builder();
+    let mut builder = EventLoop::<UserEvent>::with_user_event();
     #[cfg(all(unix, not(target_os = "macos")))]
     if opts.any_thread {
         use winit::platform::wayland::EventLoopBuilderExtWayland;
@@ -61,16 +86,18 @@ pub fn run(opts: AppOptions) -> anyhow::Result<()> {
         .build()
         .context("could not start the window event loop")?;
     event_loop.set_control_flow(ControlFlow::Wait);
-    let exit_after = opts.exit_after.or_else(|| {
-        std::env::var("TRYON_EXIT_AFTER_S")
-            .ok()
-            .and_then(|s| s.parse::<f64>().ok())
-            .filter(|s| s.is_finite() && *s > 0.0)
-            .map(Duration::from_secs_f64)
-    });
+    let exit_after = opts
+        .exit_after
+        .or_else(|| env_seconds("TRYON_EXIT_AFTER_S"));
+    let shot_after = opts
+        .screenshot_after
+        .or_else(|| env_seconds("TRYON_SCREENSHOT_AFTER_S"));
+    let proxy = event_loop.create_proxy();
     let mut app = App {
         opts,
         exit_at: exit_after.map(|d| Instant::now() + d),
+        screenshot_at: shot_after.map(|d| Instant::now() + d),
+        proxy,
         win: None,
         error: None,
     };
@@ -86,8 +113,92 @@ pub fn run(opts: AppOptions) -> anyhow::Result<()> {
 struct App {
     opts: AppOptions,
     exit_at: Option<Instant>,
+    screenshot_at: Option<Instant>,
+    proxy: winit::event_loop::EventLoopProxy<UserEvent>,
     win: Option<WindowState>,
     error: Option<anyhow::Error>,
+}
+
+/// One simulation's image: its own renderer (own cloth buffers) drawing into a texture that
+/// egui shows.
+struct LaneView {
+    renderer: SceneRenderer,
+    texture: wgpu::Texture,
+    view: wgpu::TextureView,
+    targets: RenderTargets,
+    tex_id: egui::TextureId,
+    avatar_revision: u64,
+    snapshot_revision: u64,
+}
+
+impl LaneView {
+    fn new(
+        gpu: &Gpu,
+        egui_renderer: &mut egui_wgpu::Renderer,
+        samples: u32,
+        (w, h): (u32, u32),
+    ) -> anyhow::Result<LaneView> {
+        let renderer = SceneRenderer::new(gpu, OFFSCREEN_FORMAT, samples)?;
+        let (texture, view, targets) = Self::textures(gpu, samples, w, h);
+        let tex_id = egui_renderer.register_native_texture(
+            &gpu.device,
+            &view,
+            wgpu::FilterMode::Linear,
+        );
+        Ok(LaneView {
+            renderer,
+            texture,
+            view,
+            targets,
+            tex_id,
+            avatar_revision: u64::MAX,
+            snapshot_revision: u64::MAX,
+        })
+    }
+
+    fn textures(
+        gpu: &Gpu,
+        samples: u32,
+        w: u32,
+        h: u32,
+    ) -> (wgpu::Texture, wgpu::TextureView, RenderTargets) {
+        let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("lane colour"),
+            size: wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: OFFSCREEN_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let targets = RenderTargets::new(gpu, OFFSCREEN_FORMAT, samples, w, h);
+        (texture, view, targets)
+    }
+
+    fn resize(&mut self, gpu: &Gpu, egui_renderer: &mut egui_wgpu::Renderer, (w, h): (u32, u32)) {
+        if (self.texture.width(), self.texture.height()) == (w, h) {
+            return;
+        }
+        let (texture, view, targets) =
+            Self::textures(gpu, self.renderer.sample_count(), w, h);
+        egui_renderer.update_egui_texture_from_wgpu_texture(
+            &gpu.device,
+            &view,
+            wgpu::FilterMode::Linear,
+            self.tex_id,
+        );
+        self.texture = texture;
+        self.view = view;
+        self.targets = targets;
+    }
 }
 
 /// Everything that exists once the window does.
@@ -96,23 +207,28 @@ struct WindowState {
     surface: wgpu::Surface<'static>,
     config: wgpu::SurfaceConfiguration,
     gpu: Gpu,
-    scene: SceneRenderer,
-    targets: RenderTargets,
+    lanes: Vec<LaneView>,
+    samples: u32,
     egui_ctx: egui::Context,
     egui_state: egui_winit::State,
     egui_renderer: egui_wgpu::Renderer,
     model: Model,
     ui: ui::UiState,
-    avatar_revision: u64,
     last_frame: Instant,
     last_save: Instant,
     saved: Settings,
     repaint_at: Option<Instant>,
     frame_times: std::collections::VecDeque<Instant>,
+    /// `TRYON_TIMING` is set: print each redraw's phases to stderr.
+    timing_log: bool,
 }
 
 impl WindowState {
-    fn new(event_loop: &ActiveEventLoop, opts: &AppOptions) -> anyhow::Result<WindowState> {
+    fn new(
+        event_loop: &ActiveEventLoop,
+        opts: &AppOptions,
+        proxy: winit::event_loop::EventLoopProxy<UserEvent>,
+    ) -> anyhow::Result<WindowState> {
         let (w, h) = opts.window_size.unwrap_or((1600, 960));
         let attrs = Window::default_attributes()
             .with_title("tryon: image-space cloth–body collision")
@@ -163,12 +279,10 @@ impl WindowState {
         surface.configure(&gpu.device, &config);
         let settings = Settings::load();
         let samples = if settings.msaa {
-            supported_samples(&gpu, format, 4)
+            supported_samples(&gpu, OFFSCREEN_FORMAT, 4)
         } else {
             1
         };
-        let scene = SceneRenderer::new(&gpu, format, samples)?;
-        let targets = RenderTargets::new(&gpu, format, samples, config.width, config.height);
         let egui_ctx = egui::Context::default();
         let egui_state = egui_winit::State::new(
             egui_ctx.clone(),
@@ -181,25 +295,34 @@ impl WindowState {
         let egui_renderer =
             egui_wgpu::Renderer::new(&gpu.device, format, egui_wgpu::RendererOptions::default());
         let saved = settings.clone();
-        let model = Model::new(&gpu, settings, opts.avatar.clone(), opts.garment.clone())?;
+        let wake: Box<dyn Fn() + Send> = Box::new(move || {
+            let _ = proxy.send_event(UserEvent::Snapshot);
+        });
+        let model = Model::new(
+            &gpu,
+            settings,
+            opts.avatar.clone(),
+            opts.garment.clone(),
+            wake,
+        )?;
         Ok(WindowState {
             window,
             surface,
             config,
             gpu,
-            scene,
-            targets,
+            lanes: Vec::new(),
+            samples,
             egui_ctx,
             egui_state,
             egui_renderer,
             model,
             ui: ui::UiState::default(),
-            avatar_revision: u64::MAX,
             last_frame: Instant::now(),
             last_save: Instant::now(),
             saved,
             repaint_at: None,
             frame_times: std::collections::VecDeque::new(),
+            timing_log: std::env::var_os("TRYON_TIMING").is_some(),
         })
     }
 
@@ -210,23 +333,12 @@ impl WindowState {
         self.config.width = width;
         self.config.height = height;
         self.surface.configure(&self.gpu.device, &self.config);
-        self.rebuild_targets();
     }
 
-    fn rebuild_targets(&mut self) {
-        self.targets = RenderTargets::new(
-            &self.gpu,
-            self.config.format,
-            self.scene.sample_count(),
-            self.config.width,
-            self.config.height,
-        );
-    }
-
-    /// Simulates (when playing), draws the UI and the scene, presents.
+    /// Takes the newest snapshot, draws the UI and the simulations' images, presents; saves a
+    /// screenshot when one was asked for.
     fn redraw(&mut self) -> anyhow::Result<()> {
         let now = Instant::now();
-        let frame_ms = (now - self.last_frame).as_secs_f64() * 1e3;
         self.last_frame = now;
         // frames per second over the last two seconds of redraws
         self.frame_times.push_back(now);
@@ -245,9 +357,9 @@ impl WindowState {
                 0.0
             };
         }
-        if self.model.playing {
-            self.model.step(frame_ms);
-        }
+        let t_poll = Instant::now();
+        self.model.poll();
+        let poll_ms = t_poll.elapsed().as_secs_f64() * 1e3;
         // UI pass
         let raw = self.egui_state.take_egui_input(&self.window);
         let (model, st) = (&mut self.model, &mut self.ui);
@@ -260,48 +372,53 @@ impl WindowState {
         for c in cmds {
             self.model.apply(&self.gpu, c);
         }
-        // MSAA toggle
+        let ui_ms = t_poll.elapsed().as_secs_f64() * 1e3 - poll_ms;
+        let t_render = Instant::now();
+        // MSAA toggle: rebuild the lane renderers
         let want = if self.model.settings.msaa {
-            supported_samples(&self.gpu, self.config.format, 4)
+            supported_samples(&self.gpu, OFFSCREEN_FORMAT, 4)
         } else {
             1
         };
-        if want != self.scene.sample_count() {
-            self.scene = SceneRenderer::new(&self.gpu, self.config.format, want)?;
-            self.rebuild_targets();
-            self.avatar_revision = u64::MAX;
-        }
-        let t_render = Instant::now();
-        if self.avatar_revision != self.model.avatar_revision {
-            self.scene.set_avatar(&self.gpu, Some(&self.model.body));
-            self.avatar_revision = self.model.avatar_revision;
-        }
-        match &self.model.sim {
-            Some(sim) => self.scene.set_cloth(
-                &self.gpu,
-                Some(ClothDraw {
-                    positions: &sim.cloth.pos,
-                    triangles: &sim.cloth.triangles,
-                    colliding: &sim.cloth.in_contact,
-                }),
-            ),
-            None => self.scene.set_cloth(&self.gpu, None),
+        if want != self.samples {
+            self.samples = want;
+            for l in self.lanes.drain(..) {
+                self.egui_renderer.free_texture(&l.tex_id);
+            }
         }
         let ppp = out.pixels_per_point;
-        let r = self.ui.view_rect;
-        let viewport = r.is_positive().then(|| {
-            [
-                r.left() * ppp,
-                r.top() * ppp,
-                r.width() * ppp,
-                r.height() * ppp,
-            ]
-        });
+        let px = |r: &egui::Rect| {
+            (
+                ((r.width() * ppp).round() as u32).clamp(1, self.gpu.max_texture_side()),
+                ((r.height() * ppp).round() as u32).clamp(1, self.gpu.max_texture_side()),
+            )
+        };
+        let sizes: Vec<(u32, u32)> = self.ui.lane_rects.iter().map(px).collect();
+        let wanted = self.model.lanes().len().max(1);
+        if self.lanes.len() > wanted {
+            for l in self.lanes.drain(wanted..) {
+                self.egui_renderer.free_texture(&l.tex_id);
+            }
+        }
+        while self.lanes.len() < wanted {
+            let size = sizes.get(self.lanes.len()).copied().unwrap_or((64, 64));
+            let l = LaneView::new(&self.gpu, &mut self.egui_renderer, self.samples, size)?;
+            self.lanes.push(l);
+        }
+        for (i, l) in self.lanes.iter_mut().enumerate() {
+            if let Some(&size) = sizes.get(i) {
+                l.resize(&self.gpu, &mut self.egui_renderer, size);
+            }
+        }
+        self.ui.lane_textures = self.lanes.iter().map(|l| l.tex_id).collect();
         if self.model.frame_camera {
-            let aspect = viewport.map(|v| v[2] / v[3]).unwrap_or(1.0);
+            let aspect = sizes
+                .first()
+                .map(|s| s.0 as f32 / s.1.max(1) as f32)
+                .unwrap_or(1.0);
             let mut b = self.model.body.aabb();
-            if let Some(s) = &self.model.sim {
-                let c = s.cloth.aabb();
+            if let Some(l) = self.model.lanes().first() {
+                let c = crate::mesh::Aabb::from_points(l.positions.iter());
                 if c.is_valid() {
                     b.grow(c.min);
                     b.grow(c.max);
@@ -310,6 +427,39 @@ impl WindowState {
             self.model.camera.frame(&b, aspect);
             self.model.frame_camera = false;
         }
+        let revision = self.model.snapshot.as_ref().map(|s| s.revision);
+        let mut encoder = self
+            .gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("frame encoder"),
+            });
+        for (i, l) in self.lanes.iter_mut().enumerate() {
+            if l.avatar_revision != self.model.avatar_revision {
+                l.renderer.set_avatar(&self.gpu, Some(&self.model.body));
+                l.avatar_revision = self.model.avatar_revision;
+            }
+            let rev = revision.unwrap_or(u64::MAX - 1);
+            if l.snapshot_revision != rev {
+                l.snapshot_revision = rev;
+                let cloth = self.model.lanes().get(i).map(|c| ClothDraw {
+                    positions: &c.positions,
+                    triangles: &c.triangles,
+                    colliding: &c.in_contact,
+                });
+                l.renderer.set_cloth(&self.gpu, cloth);
+            }
+            l.renderer.render(
+                &self.gpu,
+                &mut encoder,
+                &l.view,
+                &l.targets,
+                &self.model.camera,
+                &self.model.settings.render,
+                None,
+            );
+        }
+        let record_ms = t_render.elapsed().as_secs_f64() * 1e3;
         let prims = self.egui_ctx.tessellate(out.shapes, ppp);
         // epaint panics (debug builds) when a TexturesDelta is dropped unconsumed: drain it
         let mut textures = out.textures_delta;
@@ -340,27 +490,6 @@ impl WindowState {
         let view = frame
             .texture
             .create_view(&wgpu::TextureViewDescriptor::default());
-        let mut encoder = self
-            .gpu
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("frame encoder"),
-            });
-        let clamped_vp = viewport.map(|v| {
-            let (w, h) = (self.config.width as f32, self.config.height as f32);
-            let x = v[0].clamp(0.0, w - 1.0);
-            let y = v[1].clamp(0.0, h - 1.0);
-            [x, y, v[2].min(w - x), v[3].min(h - y)]
-        });
-        self.scene.render(
-            &self.gpu,
-            &mut encoder,
-            &view,
-            &self.targets,
-            &self.model.camera,
-            &self.model.settings.render,
-            clamped_vp,
-        );
         let screen = egui_wgpu::ScreenDescriptor {
             size_in_pixels: [self.config.width, self.config.height],
             pixels_per_point: ppp,
@@ -372,15 +501,35 @@ impl WindowState {
             &prims,
             &screen,
         );
-        {
+        let shot = std::mem::take(&mut self.ui.screenshot_requested);
+        let window_shot = (shot && self.model.settings.screenshot_panels).then(|| {
+            self.gpu.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("window screenshot"),
+                size: wgpu::Extent3d {
+                    width: self.config.width,
+                    height: self.config.height,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: self.config.format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                view_formats: &[],
+            })
+        });
+        let shot_view = window_shot
+            .as_ref()
+            .map(|t| t.create_view(&wgpu::TextureViewDescriptor::default()));
+        for target in std::iter::once(&view).chain(shot_view.as_ref()) {
             let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("egui pass"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &view,
+                    view: target,
                     depth_slice: None,
                     resolve_target: None,
                     ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Load,
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
                         store: wgpu::StoreOp::Store,
                     },
                 })],
@@ -398,17 +547,30 @@ impl WindowState {
         self.window.pre_present_notify();
         self.gpu.queue.present(frame);
         let render_ms = t_render.elapsed().as_secs_f64() * 1e3;
+        if self.timing_log {
+            eprintln!(
+                "tryon: redraw: poll {poll_ms:.1} ms, ui {ui_ms:.1} ms, scene record {record_ms:.1} ms, total render {render_ms:.1} ms"
+            );
+        }
         if let Some(s) = self.model.history.back_mut() {
             s.render_ms = render_ms;
         }
-        // pacing: keep going while simulating or when egui wants it
+        if shot {
+            match self.save_screenshot(window_shot.as_ref()) {
+                Ok(p) => self.model.notify(format!("screenshot saved to {}", p.display())),
+                Err(e) => self.model.report(format!("screenshot failed: {e:#}")),
+            }
+            self.window.request_redraw();
+        }
+        // pacing: the worker's user events drive redraws while it simulates; egui asks for
+        // its own animations
         let delay = out
             .viewport_output
             .get(&egui::ViewportId::ROOT)
             .map(|v| v.repaint_delay)
             .unwrap_or(Duration::MAX);
         self.repaint_at = None;
-        if self.model.playing || delay.is_zero() {
+        if delay.is_zero() {
             self.window.request_redraw();
         } else if delay < Duration::from_secs(3600) {
             self.repaint_at = Some(Instant::now() + delay);
@@ -421,14 +583,72 @@ impl WindowState {
         }
         Ok(())
     }
+
+    /// Writes the screenshot PNG: the whole window when `window` is given, else the 3D view's
+    /// images (both halves in comparison mode) with their labels burned in.
+    fn save_screenshot(&mut self, window: Option<&wgpu::Texture>) -> anyhow::Result<PathBuf> {
+        let img = match window {
+            Some(t) => {
+                let mut bytes = crate::gpu::read_texture(&self.gpu, t, 4)?;
+                if matches!(
+                    self.config.format,
+                    wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb
+                ) {
+                    for px in bytes.chunks_exact_mut(4) {
+                        px.swap(0, 2);
+                    }
+                }
+                for px in bytes.chunks_exact_mut(4) {
+                    px[3] = 255;
+                }
+                image::RgbaImage::from_raw(t.width(), t.height(), bytes)
+                    .ok_or_else(|| anyhow::anyhow!("window readback has the wrong size"))?
+            }
+            None => {
+                let mut halves = Vec::new();
+                let lanes = self.model.lanes();
+                for (i, l) in self.lanes.iter().enumerate() {
+                    let bytes = crate::gpu::read_texture(&self.gpu, &l.texture, 4)?;
+                    let mut img =
+                        image::RgbaImage::from_raw(l.texture.width(), l.texture.height(), bytes)
+                            .ok_or_else(|| anyhow::anyhow!("readback has the wrong size"))?;
+                    if let Some(lane) = lanes.get(i) {
+                        let acc = lane.accuracy.as_ref();
+                        let lines = picture::lane_lines(
+                            lane.mode,
+                            acc.map(|a| a.contact_distance_mm.std),
+                            acc.map(|a| a.penetrating_particles),
+                            Some(lane.ms_per_step),
+                        );
+                        let y = img.height() as i32 - 110;
+                        picture::label_box(&mut img, 14, y.max(0), 15.0, &lines);
+                    }
+                    halves.push(img);
+                }
+                let mut it = halves.into_iter();
+                let first = it
+                    .next()
+                    .ok_or_else(|| anyhow::anyhow!("nothing is drawn yet"))?;
+                it.fold(first, |a, b| picture::side_by_side(&a, &b))
+            }
+        };
+        let dir = self.model.settings.screenshot_dir.clone();
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create the folder {}", dir.display()))?;
+        let name = picture::screenshot_name(&self.model.settings.params, self.model.settings.compare);
+        let path = dir.join(name);
+        img.save(&path)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        Ok(path)
+    }
 }
 
-impl ApplicationHandler for App {
+impl ApplicationHandler<UserEvent> for App {
     fn resumed(&mut self, event_loop: &ActiveEventLoop) {
         if self.win.is_some() {
             return;
         }
-        match WindowState::new(event_loop, &self.opts) {
+        match WindowState::new(event_loop, &self.opts, self.proxy.clone()) {
             Ok(w) => {
                 w.window.request_redraw();
                 self.win = Some(w);
@@ -476,7 +696,25 @@ impl ApplicationHandler for App {
         }
     }
 
+    fn user_event(&mut self, _event_loop: &ActiveEventLoop, event: UserEvent) {
+        match event {
+            UserEvent::Snapshot => {
+                if let Some(w) = &self.win {
+                    w.window.request_redraw();
+                }
+            }
+        }
+    }
+
     fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
+        if let (Some(t), Some(w)) = (self.screenshot_at, &mut self.win) {
+            if Instant::now() >= t {
+                // the same path as the button and F12
+                w.ui.screenshot_requested = true;
+                w.window.request_redraw();
+                self.screenshot_at = None;
+            }
+        }
         if let Some(t) = self.exit_at {
             if Instant::now() >= t {
                 if let Some(w) = &self.win {
@@ -487,10 +725,10 @@ impl ApplicationHandler for App {
             }
         }
         let repaint = self.win.as_ref().and_then(|w| w.repaint_at);
-        let wake = match (repaint, self.exit_at) {
-            (Some(a), Some(b)) => Some(a.min(b)),
-            (a, b) => a.or(b),
-        };
+        let wake = [repaint, self.exit_at, self.screenshot_at]
+            .into_iter()
+            .flatten()
+            .min();
         if let (Some(t), Some(w)) = (repaint, &self.win) {
             if Instant::now() >= t {
                 w.window.request_redraw();

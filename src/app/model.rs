@@ -1,6 +1,10 @@
 //! The viewer's state without any drawing: the loaded avatar and garment, the baked maps, the
-//! simulation, persisted settings, and the [`Command`]s the UI sends to change them.
+//! handle on the simulation thread ([`super::worker`]) with its latest snapshot, persisted
+//! settings, and the [`Command`]s the UI sends to change them.
 //!
+//! The simulation runs on the worker thread; the model only sends it commands and keeps the
+//! newest [`Snapshot`] it published. Baking (GPU) and garment meshing stay on the UI thread:
+//! they happen only when the avatar, the garment, ε, the map size or the spacing change.
 //! Every fallible command leaves the current scene as it was and records a message in
 //! [`Model::error`] for the UI to show.
 
@@ -8,11 +12,13 @@ use crate::collide::maps::{BodyMaps, FAR};
 use crate::collide::Side;
 use crate::gpu::bake::GpuBaker;
 use crate::gpu::render::{OrbitCamera, RenderOptions};
+use crate::cloth::Cloth;
 use crate::gpu::Gpu;
 use crate::mesh::TriMesh;
 use crate::params::SimParams;
 use crate::scene::GarmentSpec;
-use crate::sim::{FrameStats, Simulation};
+use super::worker::{LaneSnapshot, SceneInput, SimWorker, Snapshot, WorkerCmd};
+use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
@@ -36,6 +42,12 @@ pub struct Settings {
     pub show_stats: bool,
     /// 4× MSAA in the 3D view (slow on software rasterisers).
     pub msaa: bool,
+    /// Comparison mode: Discrete (left) and Continuous (right) side by side.
+    pub compare: bool,
+    /// Folder screenshots are saved to.
+    pub screenshot_dir: PathBuf,
+    /// Screenshots show the whole window (panels, debug maps) instead of the 3D view only.
+    pub screenshot_panels: bool,
 }
 
 impl Default for Settings {
@@ -51,6 +63,9 @@ impl Default for Settings {
             show_debug: true,
             show_stats: true,
             msaa: true,
+            compare: false,
+            screenshot_dir: PathBuf::from("screenshots"),
+            screenshot_panels: false,
         }
     }
 }
@@ -118,6 +133,10 @@ pub enum Command {
     Reset,
     /// New parameters from the sliders (re-bakes when ε or the map size change).
     SetParams(SimParams),
+    /// Comparison mode on or off (both simulations restart from the garment's start).
+    SetCompare(bool),
+    /// Export the draped garment (.glb or .obj; the Continuous side in comparison mode).
+    Export(PathBuf),
 }
 
 /// Per-frame timings kept for the stats plot.
@@ -127,24 +146,22 @@ pub struct FrameSample {
     pub collision_ms: f64,
     /// Cloth solver, ms.
     pub cloth_ms: f64,
-    /// CPU time to record and submit the frame's drawing, ms.
+    /// CPU time to record and submit the UI's drawing, ms (of the redraw that showed it).
     pub render_ms: f64,
-    /// Wall time between frames, ms.
+    /// Wall time between simulated frames, ms.
     pub frame_ms: f64,
 }
 
-/// The loaded scene and the simulation.
+/// The loaded scene and the handle on the simulation.
 pub struct Model {
     /// Persisted settings (the UI edits `settings.params` and sends [`Command::SetParams`]).
     pub settings: Settings,
     /// The body.
-    pub body: TriMesh,
+    pub body: Arc<TriMesh>,
     /// Label of the body's source.
     pub avatar_label: String,
     /// The garment being simulated.
     pub garment: GarmentSpec,
-    /// The simulation (None when there is no cloth yet).
-    pub sim: Option<Simulation>,
     /// The maps the simulation uses.
     pub maps: Option<BodyMaps>,
     /// Last bake time, ms.
@@ -153,22 +170,29 @@ pub struct Model {
     pub maps_revision: u64,
     /// Bumped when the avatar changes (the renderer re-uploads it).
     pub avatar_revision: u64,
-    /// Simulating continuously.
+    /// Simulating continuously (what the UI asked; the worker may pause on divergence).
     pub playing: bool,
-    /// Stats of the last simulated frame.
-    pub last_frame: FrameStats,
-    /// Particles inside the body by the maps' test at the last frame.
-    pub penetrations: usize,
-    /// Recent frame samples, oldest first.
+    /// The newest state the simulation thread published.
+    pub snapshot: Option<Arc<Snapshot>>,
+    /// Recent frame samples of the first lane, oldest first.
     pub history: VecDeque<FrameSample>,
     /// The latest error to show, with when it happened.
     pub error: Option<(String, Instant)>,
-    /// The 3D camera.
+    /// The latest notice (screenshot saved, export written), with when it happened.
+    pub info: Option<(String, Instant)>,
+    /// The 3D camera (shared by both halves in comparison mode).
     pub camera: OrbitCamera,
     /// The camera should be re-framed on the scene at the next draw.
     pub frame_camera: bool,
+    /// Particles of the garment as built (0 before the first snapshot arrives).
+    pub particles: usize,
+    worker: SimWorker,
     baker: GpuBaker,
     baked_with: (f32, u32),
+    last_frames: u64,
+    last_scene_revision: u64,
+    last_message: Option<u64>,
+    last_sample_at: Option<Instant>,
 }
 
 /// Number of frames kept in [`Model::history`].
@@ -176,32 +200,41 @@ pub const HISTORY: usize = 300;
 
 impl Model {
     /// Loads the saved avatar and garment (falling back to the defaults, then to a sphere and a
-    /// sheet, so the viewer always opens).
+    /// sheet, so the viewer always opens) and starts the simulation thread; `wake` is called
+    /// from that thread whenever it publishes a snapshot.
     pub fn new(
         gpu: &Gpu,
         settings: Settings,
         avatar: Option<PathBuf>,
         garment: Option<GarmentSpec>,
+        wake: Box<dyn Fn() + Send>,
     ) -> anyhow::Result<Model> {
         let baker = GpuBaker::new(gpu)?;
+        let worker = SimWorker::spawn(wake)?;
+        worker.send(WorkerCmd::Compare(settings.compare));
         let mut m = Model {
-            body: TriMesh::default(),
+            body: Arc::new(TriMesh::default()),
             avatar_label: String::new(),
             garment: GarmentSpec::Sheet { particles: 2400 },
-            sim: None,
             maps: None,
             bake_ms: 0.0,
             maps_revision: 0,
             avatar_revision: 0,
             playing: true,
-            last_frame: FrameStats::default(),
-            penetrations: 0,
+            snapshot: None,
             history: VecDeque::with_capacity(HISTORY),
             error: None,
+            info: None,
             camera: OrbitCamera::default(),
             frame_camera: true,
+            particles: 0,
+            worker,
             baker,
             baked_with: (f32::NAN, 0),
+            last_frames: 0,
+            last_scene_revision: u64::MAX,
+            last_message: None,
+            last_sample_at: None,
             settings,
         };
         let avatar = avatar.or_else(|| m.settings.avatar.clone());
@@ -227,39 +260,136 @@ impl Model {
         self.error = Some((message, Instant::now()));
     }
 
+    /// Records a notice for the UI (and stderr).
+    pub fn notify(&mut self, message: String) {
+        eprintln!("tryon: {message}");
+        self.info = Some((message, Instant::now()));
+    }
+
     /// Applies one command; errors are reported, the scene stays as it was.
     pub fn apply(&mut self, gpu: &Gpu, command: Command) {
         let r = match command {
-            Command::OpenAvatar(path) => self.load_avatar(gpu, path.as_deref()).and_then(|_| {
-                let g = self.garment.clone();
-                self.load_garment(&g)
-            }),
+            Command::OpenAvatar(path) => self.open_avatar(gpu, path.as_deref()),
             Command::OpenGarment(spec) => self.load_garment(&spec),
             Command::Play => {
                 self.playing = true;
+                self.worker.send(WorkerCmd::Play);
                 Ok(())
             }
             Command::Pause => {
                 self.playing = false;
+                self.worker.send(WorkerCmd::Pause);
                 Ok(())
             }
             Command::Step => {
                 self.playing = false;
-                self.step(0.0);
+                self.worker.send(WorkerCmd::Step);
                 Ok(())
             }
             Command::Reset => {
-                if let Some(s) = &mut self.sim {
-                    s.reset();
-                }
+                self.worker.send(WorkerCmd::Reset);
                 self.history.clear();
                 Ok(())
             }
             Command::SetParams(p) => self.set_params(gpu, p),
+            Command::SetCompare(on) => {
+                self.settings.compare = on;
+                self.worker.send(WorkerCmd::Compare(on));
+                self.history.clear();
+                Ok(())
+            }
+            Command::Export(path) => self.export(&path),
         };
         if let Err(e) = r {
             self.report(format!("{e:#}"));
         }
+    }
+
+    /// Takes the newest snapshot from the simulation thread; true when there was one.
+    pub fn poll(&mut self) -> bool {
+        if !self.worker.is_alive() && self.error.is_none() {
+            self.report("the simulation thread stopped unexpectedly; restart the viewer".into());
+        }
+        let Some(snap) = self.worker.take() else {
+            return false;
+        };
+        if let Some((n, msg)) = &snap.message {
+            if self.last_message != Some(*n) {
+                self.last_message = Some(*n);
+                let msg = msg.clone();
+                self.report(msg);
+            }
+        }
+        if !snap.playing {
+            self.playing = false;
+        }
+        if snap.scene_revision != self.last_scene_revision {
+            self.last_scene_revision = snap.scene_revision;
+            self.last_frames = 0;
+            self.history.clear();
+        }
+        if let Some(l) = snap.lanes.first() {
+            self.particles = l.positions.len();
+            if l.frames > self.last_frames {
+                self.last_frames = l.frames;
+                let now = Instant::now();
+                let frame_ms = self
+                    .last_sample_at
+                    .map(|t| (now - t).as_secs_f64() * 1e3)
+                    .unwrap_or(0.0);
+                self.last_sample_at = Some(now);
+                if self.history.len() >= HISTORY {
+                    self.history.pop_front();
+                }
+                self.history.push_back(FrameSample {
+                    collision_ms: l.last_frame.collision_ms,
+                    cloth_ms: l.last_frame.cloth_ms,
+                    render_ms: 0.0,
+                    frame_ms,
+                });
+            }
+        }
+        self.snapshot = Some(snap);
+        true
+    }
+
+    /// The lanes of the newest snapshot (empty before the first).
+    pub fn lanes(&self) -> &[LaneSnapshot] {
+        self.snapshot
+            .as_ref()
+            .map(|s| s.lanes.as_slice())
+            .unwrap_or(&[])
+    }
+
+    /// The simulation thread sleeps (paused or at rest): nothing new will arrive by itself.
+    pub fn idle(&self) -> bool {
+        !self.playing || self.snapshot.as_ref().is_some_and(|s| s.at_rest)
+    }
+
+    fn open_avatar(&mut self, gpu: &Gpu, path: Option<&Path>) -> anyhow::Result<()> {
+        // keep the old avatar, maps and cloth if either the avatar or the garment fails
+        let old = (
+            self.body.clone(),
+            self.avatar_label.clone(),
+            self.maps.clone(),
+            self.baked_with,
+            self.settings.avatar.clone(),
+        );
+        let r = self.load_avatar(gpu, path).and_then(|_| {
+            let g = self.garment.clone();
+            self.load_garment(&g)
+        });
+        if r.is_err() && !Arc::ptr_eq(&old.0, &self.body) {
+            let (body, label, maps, baked, setting) = old;
+            self.body = body;
+            self.avatar_label = label;
+            self.maps = maps;
+            self.baked_with = baked;
+            self.settings.avatar = setting;
+            self.maps_revision += 1;
+            self.avatar_revision += 1;
+        }
+        r
     }
 
     fn load_avatar(&mut self, gpu: &Gpu, path: Option<&Path>) -> anyhow::Result<()> {
@@ -281,12 +411,11 @@ impl Model {
         let maps = self.baker.bake(gpu, &body, p.epsilon_m, p.map_size)?;
         self.bake_ms = t0.elapsed().as_secs_f64() * 1e3;
         self.baked_with = (p.epsilon_m, p.map_size);
-        self.body = body;
+        self.body = Arc::new(body);
         self.avatar_label = label;
         self.maps = Some(maps);
         self.maps_revision += 1;
         self.avatar_revision += 1;
-        self.sim = None;
         self.frame_camera = true;
         Ok(())
     }
@@ -296,13 +425,22 @@ impl Model {
             .maps
             .clone()
             .ok_or_else(|| anyhow::anyhow!("no avatar loaded"))?;
-        let (cloth, weld) = crate::scene::build_cloth(spec, &self.body, &self.settings.params)?;
+        let (cloth, weld): (Cloth, _) =
+            crate::scene::build_cloth(spec, &self.body, &self.settings.params)?;
         if cloth.is_empty() {
             anyhow::bail!("garment {spec} has no particles");
         }
-        let mut sim = Simulation::new(cloth, maps, self.settings.params.clone());
-        sim.weld = weld;
-        self.sim = Some(sim);
+        self.particles = cloth.len();
+        self.worker.send(WorkerCmd::Scene(Box::new(SceneInput {
+            cloth,
+            weld,
+            maps,
+            params: self.settings.params.clone(),
+            body: self.body.clone(),
+        })));
+        if self.playing {
+            self.worker.send(WorkerCmd::Play);
+        }
         self.garment = spec.clone();
         self.settings.garment = Some(spec.to_string());
         self.history.clear();
@@ -313,7 +451,6 @@ impl Model {
         let params = params.clamped();
         let rebake = (params.epsilon_m, params.map_size) != self.baked_with;
         let respace = params.particle_spacing_m != self.settings.params.particle_spacing_m;
-        self.settings.params = params.clone();
         if rebake {
             let t0 = Instant::now();
             let maps = self
@@ -321,48 +458,37 @@ impl Model {
                 .bake(gpu, &self.body, params.epsilon_m, params.map_size)?;
             self.bake_ms = t0.elapsed().as_secs_f64() * 1e3;
             self.baked_with = (params.epsilon_m, params.map_size);
-            if let Some(s) = &mut self.sim {
-                s.set_maps(maps.clone());
-            }
+            self.worker.send(WorkerCmd::Maps(Box::new(maps.clone())));
             self.maps = Some(maps);
             self.maps_revision += 1;
         }
+        let old = std::mem::replace(&mut self.settings.params, params.clone());
         if respace && matches!(self.garment, GarmentSpec::Pattern(_)) {
             let g = self.garment.clone();
-            self.load_garment(&g)?;
+            if let Err(e) = self.load_garment(&g) {
+                self.settings.params.particle_spacing_m = old.particle_spacing_m;
+                self.worker
+                    .send(WorkerCmd::Params(self.settings.params.clone()));
+                return Err(e);
+            }
         }
-        if let Some(s) = &mut self.sim {
-            s.set_params(params);
-        }
+        self.worker.send(WorkerCmd::Params(params));
         Ok(())
     }
 
-    /// Simulates one frame and records its stats; `frame_ms` is the wall time since the last.
-    pub fn step(&mut self, frame_ms: f64) {
-        let Some(sim) = &mut self.sim else { return };
-        let fs = sim.step_frame();
-        let diverged = sim.cloth.has_nan();
-        self.penetrations = self
-            .maps
-            .as_ref()
-            .map(|m| count_inside(m, &sim.cloth.pos))
-            .unwrap_or(0);
-        self.last_frame = fs;
-        if diverged {
-            self.playing = false;
-            self.report(
-                "the cloth diverged (NaN): reset, or lower the time step / stiffness".into(),
-            );
-        }
-        if self.history.len() >= HISTORY {
-            self.history.pop_front();
-        }
-        self.history.push_back(FrameSample {
-            collision_ms: fs.collision_ms,
-            cloth_ms: fs.cloth_ms,
-            render_ms: 0.0,
-            frame_ms,
-        });
+    /// The lane an export or a single-view screenshot uses: the Continuous one in comparison
+    /// mode, else the only one.
+    pub fn main_lane(&self) -> Option<&LaneSnapshot> {
+        self.lanes().last()
+    }
+
+    fn export(&mut self, path: &Path) -> anyhow::Result<()> {
+        let lane = self
+            .main_lane()
+            .ok_or_else(|| anyhow::anyhow!("nothing to export yet: no cloth has been simulated"))?;
+        crate::export::export_garment(path, &lane.positions, &lane.triangles, &lane.uvs)?;
+        self.notify(format!("garment exported to {}", path.display()));
+        Ok(())
     }
 }
 

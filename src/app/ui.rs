@@ -1,6 +1,9 @@
-//! The viewer's egui panels: Controls (files, parameters, playback), Debug (the four body maps
-//! with zoom, pan, hover read-out and the cloth particles on top) and Stats (timings and a plot).
-//! The panels only read the model and push [`Command`]s; the shell applies them.
+//! The viewer's egui panels: Controls (files, parameters, playback, comparison mode,
+//! screenshots, export), Debug (the four body maps with zoom, pan, hover read-out and the cloth
+//! particles on top) and Stats (timings, per-simulation accuracy and a plot), and the 3D view:
+//! one image, or two side by side in comparison mode, each with its label.
+//! The panels only read the model and push [`Command`]s; the shell applies them and renders the
+//! images whose texture ids it leaves in [`UiState::lane_textures`].
 
 use super::model::{Command, Model};
 use crate::collide::maps::{decode_normal, BodyMaps, FAR};
@@ -62,8 +65,16 @@ pub struct UiState {
     sheet_particles: usize,
     /// Rect of the 3D view (central panel), points.
     pub view_rect: Rect,
+    /// Rects of the simulations' images inside the 3D view (two in comparison mode), points.
+    pub lane_rects: Vec<Rect>,
+    /// Texture of each simulation's image, registered by the shell.
+    pub lane_textures: Vec<egui::TextureId>,
     /// Smoothed frames per second.
     pub fps: f64,
+    /// A screenshot was asked for (button, F12 / Ctrl+S, or `TRYON_SCREENSHOT_AFTER_S`).
+    pub screenshot_requested: bool,
+    /// Editable copy of the screenshot folder.
+    screenshot_dir_text: Option<String>,
 }
 
 impl Default for UiState {
@@ -77,7 +88,11 @@ impl Default for UiState {
             bundled: bundled_files(),
             sheet_particles: 2400,
             view_rect: Rect::NOTHING,
+            lane_rects: Vec::new(),
+            lane_textures: Vec::new(),
             fps: 0.0,
+            screenshot_requested: false,
+            screenshot_dir_text: None,
         }
     }
 }
@@ -119,6 +134,13 @@ pub fn command_for_file(path: PathBuf) -> Option<Command> {
 /// Draws all panels; returns the commands to apply.
 pub fn draw(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState) -> Vec<Command> {
     let mut cmds = Vec::new();
+    let shot = ui.input_mut(|i| {
+        i.consume_key(egui::Modifiers::NONE, egui::Key::F12)
+            || i.consume_key(egui::Modifiers::COMMAND, egui::Key::S)
+    });
+    if shot {
+        st.screenshot_requested = true;
+    }
     egui::Panel::left("controls")
         .resizable(true)
         .default_size(290.0)
@@ -150,6 +172,7 @@ pub fn draw(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState) -> Vec<Comma
         .show(ui, |ui| {
             let rect = ui.max_rect();
             st.view_rect = rect;
+            view_images(ui, model, st, rect);
             let resp = ui.interact(
                 rect,
                 ui.scope_id().with("3d view"),
@@ -189,8 +212,62 @@ pub fn draw(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState) -> Vec<Comma
                     model.error = None;
                 }
             }
+            if let Some((msg, at)) = &model.info {
+                if at.elapsed().as_secs_f32() < 6.0 {
+                    egui::Area::new(egui::Id::unique("info toast"))
+                        .fixed_pos(rect.center_top() + egui::vec2(-120.0, 12.0))
+                        .show(&ctx, |ui| {
+                            egui::Frame::popup(ui.style())
+                                .fill(Color32::from_rgb(20, 60, 30))
+                                .show(ui, |ui| ui.colored_label(Color32::WHITE, msg));
+                        });
+                    ctx.request_repaint_after(std::time::Duration::from_millis(500));
+                } else {
+                    model.info = None;
+                }
+            }
         });
     cmds
+}
+
+/// The simulations' images (shell-rendered textures) and their labels.
+fn view_images(ui: &mut egui::Ui, model: &Model, st: &mut UiState, rect: Rect) {
+    let n = model.lanes().len().max(1);
+    st.lane_rects = if n == 2 {
+        let mid = rect.center().x;
+        vec![
+            Rect::from_min_max(rect.min, Pos2::new(mid - 1.0, rect.max.y)),
+            Rect::from_min_max(Pos2::new(mid + 1.0, rect.min.y), rect.max),
+        ]
+    } else {
+        vec![rect]
+    };
+    let painter = ui.painter_at(rect);
+    painter.rect_filled(rect, 0.0, Color32::from_rgb(30, 30, 34));
+    let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
+    for (i, r) in st.lane_rects.iter().enumerate() {
+        if let Some(id) = st.lane_textures.get(i) {
+            painter.image(*id, *r, uv, Color32::WHITE);
+        }
+    }
+    if n != 2 {
+        return;
+    }
+    for (lane, r) in model.lanes().iter().zip(&st.lane_rects) {
+        let acc = lane.accuracy.as_ref();
+        let lines = super::picture::lane_lines(
+            lane.mode,
+            acc.map(|a| a.contact_distance_mm.std),
+            acc.map(|a| a.penetrating_particles),
+            Some(lane.ms_per_step),
+        );
+        let text = lines.join("\n");
+        let galley = painter.layout_no_wrap(text, egui::FontId::proportional(14.0), Color32::WHITE);
+        let at = r.left_bottom() + egui::vec2(16.0, -galley.size().y - 16.0);
+        let bg = Rect::from_min_size(at - egui::vec2(8.0, 6.0), galley.size() + egui::vec2(16.0, 12.0));
+        painter.rect_filled(bg, 4.0, Color32::from_rgba_unmultiplied(15, 18, 24, 200));
+        painter.galley(at, galley, Color32::WHITE);
+    }
 }
 
 fn controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds: &mut Vec<Command>) {
@@ -260,14 +337,30 @@ fn controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds: &mut V
             cmds.push(Command::Reset);
         }
     });
+    let sleeping = model.snapshot.as_ref().is_some_and(|s| s.at_rest) && model.playing;
+    if sleeping {
+        ui.label(egui::RichText::new("at rest: simulation sleeps until something changes").weak());
+    }
+    let mut compare = model.settings.compare;
+    if ui
+        .checkbox(&mut compare, "Comparison mode (discrete | continuous)")
+        .on_hover_text("two simulations of the same scene in lockstep, side by side")
+        .changed()
+    {
+        cmds.push(Command::SetCompare(compare));
+    }
+    ui.separator();
+    output_controls(ui, model, st, cmds);
     ui.separator();
     let mut p: SimParams = model.settings.params.clone();
     egui::CollapsingHeader::new("Collision")
         .default_open(true)
         .show(ui, |ui| {
-            ui.horizontal(|ui| {
-                ui.selectable_value(&mut p.collision, CollisionMode::Continuous, "continuous");
-                ui.selectable_value(&mut p.collision, CollisionMode::Discrete, "discrete");
+            ui.add_enabled_ui(!model.settings.compare, |ui| {
+                ui.horizontal(|ui| {
+                    ui.selectable_value(&mut p.collision, CollisionMode::Continuous, "continuous");
+                    ui.selectable_value(&mut p.collision, CollisionMode::Discrete, "discrete");
+                });
             });
             let mut eps_mm = p.epsilon_m * 1000.0;
             ui.add(egui::Slider::new(&mut eps_mm, 0.0..=30.0).text("ε offset (mm)"));
@@ -309,11 +402,11 @@ fn controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds: &mut V
                     .text("max time step (ms)"),
             );
             p.max_step_s = dt_ms / 1000.0;
-            if model.sim.is_some() {
+            if let Some(l) = model.lanes().first() {
                 ui.label(format!(
                     "step {:.3} ms × {} per frame",
-                    model.last_frame.dt_s * 1000.0,
-                    model.last_frame.substeps
+                    l.last_frame.dt_s * 1000.0,
+                    l.last_frame.substeps
                 ));
             }
         });
@@ -339,6 +432,65 @@ fn controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds: &mut V
             }
             ui.label(egui::RichText::new("drag: orbit · right drag: pan · wheel: zoom").weak());
         });
+}
+
+/// Screenshot and export controls.
+fn output_controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds: &mut Vec<Command>) {
+    ui.horizontal(|ui| {
+        if ui
+            .button("Screenshot")
+            .on_hover_text("F12 or Ctrl+S; saved as PNG in the folder below")
+            .clicked()
+        {
+            st.screenshot_requested = true;
+        }
+        ui.checkbox(&mut model.settings.screenshot_panels, "whole window (debug maps)");
+    });
+    ui.horizontal(|ui| {
+        ui.label("folder");
+        let text = st
+            .screenshot_dir_text
+            .get_or_insert_with(|| model.settings.screenshot_dir.display().to_string());
+        let resp = ui.add(egui::TextEdit::singleline(text).desired_width(150.0));
+        if resp.lost_focus() || resp.changed() {
+            let t = text.trim();
+            if !t.is_empty() {
+                model.settings.screenshot_dir = PathBuf::from(t);
+            }
+        }
+        if ui.button("…").on_hover_text("choose the screenshot folder").clicked() {
+            if let Some(dir) = rfd::FileDialog::new()
+                .set_directory(&model.settings.screenshot_dir)
+                .pick_folder()
+            {
+                st.screenshot_dir_text = Some(dir.display().to_string());
+                model.settings.screenshot_dir = dir;
+            }
+        }
+    });
+    ui.horizontal(|ui| {
+        if ui
+            .button("Export garment…")
+            .on_hover_text("the draped garment as .glb or .obj (normals and pattern UVs)")
+            .clicked()
+        {
+            let default_name = format!("tryon-garment-{}.glb", super::picture::timestamp());
+            let t0 = std::time::Instant::now();
+            let picked = rfd::FileDialog::new()
+                .add_filter("binary glTF", &["glb"])
+                .add_filter("Wavefront OBJ", &["obj"])
+                .set_file_name(&default_name)
+                .save_file();
+            match picked {
+                Some(p) => cmds.push(Command::Export(p)),
+                // no dialog could open (no portal): it returns at once; use the default path
+                None if t0.elapsed() < std::time::Duration::from_millis(300) => {
+                    cmds.push(Command::Export(model.settings.screenshot_dir.join(default_name)))
+                }
+                None => {}
+            }
+        }
+    });
 }
 
 /// Last 40 characters of a long label.
@@ -480,14 +632,14 @@ fn debug_maps(ui: &mut egui::Ui, model: &Model, st: &mut UiState) {
             rect.top() + (v - uv.top()) / uv.height() * rect.height(),
         )
     };
-    if let Some(sim) = &model.sim {
+    if let Some(lane) = model.main_lane() {
         let side = st.map.side();
         let r = (1.0 + 0.3 * st.zoom).min(4.0);
-        for (i, p) in sim.cloth.pos.iter().enumerate() {
+        for (i, p) in lane.positions.iter().enumerate() {
             let q = maps.frame.to_side_image(*p, side, maps.size);
             let s = to_screen(q.x, q.y);
             if rect.contains(s) {
-                let hit = sim.cloth.in_contact.get(i).copied().unwrap_or(false);
+                let hit = lane.in_contact.get(i).copied().unwrap_or(false);
                 let col = if hit {
                     Color32::from_rgb(255, 40, 30)
                 } else {
@@ -522,36 +674,51 @@ fn debug_maps(ui: &mut egui::Ui, model: &Model, st: &mut UiState) {
 
 fn stats(ui: &mut egui::Ui, model: &Model, st: &UiState) {
     let last = model.history.back().copied().unwrap_or_default();
-    let particles = model.sim.as_ref().map(|s| s.cloth.len()).unwrap_or(0);
+    let state = match &model.snapshot {
+        Some(s) if s.at_rest && model.playing => "at rest (sleeping)",
+        _ if model.playing => "simulating",
+        _ => "paused",
+    };
     egui::Grid::new("stats grid").num_columns(4).show(ui, |ui| {
-        ui.label("fps");
+        ui.label("UI fps");
         ui.label(format!("{:.1}", st.fps));
         ui.label("particles");
-        ui.label(format!("{particles}"));
+        ui.label(format!("{}", model.particles));
         ui.end_row();
         ui.label("bake");
         ui.label(format!("{:.1} ms", model.bake_ms));
-        ui.label("contacts / frame");
-        ui.label(format!("{}", model.last_frame.contacts));
+        ui.label("simulation");
+        ui.label(state);
         ui.end_row();
         ui.label("collision");
         ui.label(format!("{:.2} ms", last.collision_ms));
-        ui.label("in contact");
-        ui.label(format!("{}", model.last_frame.particles_in_contact));
-        ui.end_row();
         ui.label("cloth");
         ui.label(format!("{:.2} ms", last.cloth_ms));
-        ui.label("inside (maps)");
-        ui.label(format!("{}", model.penetrations));
         ui.end_row();
         ui.label("render");
         ui.label(format!("{:.2} ms", last.render_ms));
-        ui.label("sim time");
-        ui.label(format!(
-            "{:.2} s",
-            model.sim.as_ref().map(|s| s.time_s).unwrap_or(0.0)
-        ));
+        ui.label("sim frame");
+        ui.label(format!("{:.0} ms wall", last.frame_ms));
         ui.end_row();
+    });
+    ui.separator();
+    egui::Grid::new("lane grid").num_columns(8).striped(true).show(ui, |ui| {
+        for h in ["method", "sim time", "contacts", "inside (maps)", "penetrating", "contact std", "ms/step", "max speed"] {
+            ui.label(egui::RichText::new(h).strong());
+        }
+        ui.end_row();
+        for l in model.lanes() {
+            let acc = l.accuracy.as_ref();
+            ui.label(l.mode.name());
+            ui.label(format!("{:.2} s", l.time_s));
+            ui.label(format!("{}", l.last_frame.particles_in_contact));
+            ui.label(format!("{}", l.penetrations));
+            ui.label(acc.map(|a| format!("{}", a.penetrating_particles)).unwrap_or_else(|| "…".into()));
+            ui.label(acc.map(|a| format!("{:.3} mm", a.contact_distance_mm.std)).unwrap_or_else(|| "…".into()));
+            ui.label(format!("{:.2}", l.ms_per_step));
+            ui.label(format!("{:.3} m/s", l.max_speed));
+            ui.end_row();
+        }
     });
     let series = |f: fn(&super::model::FrameSample) -> f64| -> egui_plot::PlotPoints<'static> {
         model

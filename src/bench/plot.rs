@@ -66,8 +66,8 @@ impl Canvas<'_> {
             return;
         }
         let p = self.img.get_pixel_mut(x as u32, y as u32);
-        for k in 0..3 {
-            p.0[k] = (p.0[k] as f32 * (1.0 - a) + c[k] as f32 * a).round() as u8;
+        for (ch, &ck) in p.0.iter_mut().zip(&c) {
+            *ch = (*ch as f32 * (1.0 - a) + ck as f32 * a).round() as u8;
         }
     }
 
@@ -140,7 +140,7 @@ fn fmt_tick(v: f64) -> String {
     let a = v.abs();
     if a == 0.0 {
         "0".into()
-    } else if a >= 1e5 || a < 1e-3 {
+    } else if !(1e-3..1e5).contains(&a) {
         format!("{v:.0e}")
     } else if a >= 10.0 || (v - v.round()).abs() < 1e-9 {
         format!("{v:.0}")

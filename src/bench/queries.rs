@@ -89,6 +89,7 @@ pub fn default_data_dir() -> PathBuf {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn scene_from(
     name: &str,
     avatar: &Path,

@@ -53,6 +53,10 @@ pub struct BenchConfig {
     pub exact_max_particles: usize,
     /// Only these scenes (empty: all).
     pub scenes: Vec<String>,
+    /// Record the query sets from the exact drape instead of the continuous one at
+    /// `main_map_size` (neutral to the map size: a continuous-recorded set has its particles
+    /// resting on the `main_map_size` staircase, which flatters that size).
+    pub record_exact: bool,
 }
 
 impl BenchConfig {
@@ -72,6 +76,7 @@ impl BenchConfig {
                 particle_counts: vec![1_000, 20_000],
                 exact_max_particles: 20_000,
                 scenes: Vec::new(),
+                record_exact: false,
             }
         } else {
             BenchConfig {
@@ -89,6 +94,7 @@ impl BenchConfig {
                 ],
                 exact_max_particles: 1_000_000,
                 scenes: Vec::new(),
+                record_exact: false,
             }
         }
     }
@@ -407,7 +413,7 @@ fn error_row(
                 resting += (xc.kind == crate::collide::ContactKind::NearestZ) as usize;
                 miss_depth.push(x.depth_m as f64 * 1e3);
                 // a tunnelling miss (P outside again) counts as deep: the step crossed the body
-                if !x.blind && (!x.p_inside || !(x.depth_m as f64 <= pixel_m)) {
+                if !x.blind && (!x.p_inside || x.depth_m as f64 > pixel_m || pixel_m.is_nan()) {
                     missed_deep += 1;
                 }
             }
@@ -463,6 +469,9 @@ fn residual(
     }
 }
 
+/// Scene name, near pairs, main maps and exact reference the scaling curve resamples.
+type ScalingSource = (String, Vec<(Vec3, Vec3)>, BodyMaps, ExactRef);
+
 /// Runs the benchmark and writes `results.csv`, `results.md` and the plots into `cfg.out`.
 pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchResults> {
     let wall = Instant::now();
@@ -510,7 +519,7 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchResults> {
     {
         pb.set_style(style.progress_chars("=> "));
     }
-    let mut scaling_source: Option<(String, Vec<(Vec3, Vec3)>, BodyMaps, ExactRef)> = None;
+    let mut scaling_source: Option<ScalingSource> = None;
 
     for scene in &scenes {
         let frames = frames_of(scene);
@@ -521,16 +530,40 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchResults> {
         let body_exact = ExactBody::new(&scene.body);
         let plan = crate::cloth::step::stable_step(&scene.cloth, &scene.params.clamped());
 
-        // (1) record: continuous drape at the main map size
+        // (1) record: continuous drape at the main map size (or the exact drape)
         let cont = Collider::Image(&main_maps, crate::params::CollisionMode::Continuous);
         let rec = queries::drape(
             scene,
             &DrapeCollider::Plain(cont),
             frames,
-            cfg.snapshots,
+            if cfg.record_exact { 0 } else { cfg.snapshots },
             &mut || pb.inc(1),
         );
-        let qs = rec.queries.clone();
+        // (2) drapes with the other methods for the residual penetration
+        pb.set_message(format!("{}: discrete drape", scene.name));
+        let disc_run = queries::drape(
+            scene,
+            &DrapeCollider::Plain(Collider::Image(
+                &main_maps,
+                crate::params::CollisionMode::Discrete,
+            )),
+            frames,
+            0,
+            &mut || pb.inc(1),
+        );
+        pb.set_message(format!("{}: exact drape", scene.name));
+        let exact_run = queries::drape(
+            scene,
+            &DrapeCollider::ExactSwept(&exact),
+            frames,
+            if cfg.record_exact { cfg.snapshots } else { 0 },
+            &mut || pb.inc(1),
+        );
+        let qs = if cfg.record_exact {
+            exact_run.queries.clone()
+        } else {
+            rec.queries.clone()
+        };
         let near = qs.near(&exact.aabb);
         pb.set_message(format!(
             "{}: exact answers ({} queries)",
@@ -570,27 +603,6 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchResults> {
             queries: near.len(),
             paper: scene.paper,
         });
-
-        // (2) drapes with the other methods for the residual penetration
-        pb.set_message(format!("{}: discrete drape", scene.name));
-        let disc_run = queries::drape(
-            scene,
-            &DrapeCollider::Plain(Collider::Image(
-                &main_maps,
-                crate::params::CollisionMode::Discrete,
-            )),
-            frames,
-            0,
-            &mut || pb.inc(1),
-        );
-        pb.set_message(format!("{}: exact drape", scene.name));
-        let exact_run = queries::drape(
-            scene,
-            &DrapeCollider::ExactSwept(&exact),
-            frames,
-            0,
-            &mut || pb.inc(1),
-        );
 
         // (3) image-space methods at every map size
         for &size in &cfg.map_sizes {
@@ -741,9 +753,10 @@ pub fn markdown(cfg: &BenchConfig, res: &BenchResults, plots: &[String]) -> Stri
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "# tryon bench results{}\n\nWall time {:.1} s. CPU map baker; single-threaded collision. Definitions: see `src/bench/run.rs`.\n",
+        "# tryon bench results{}\n\nWall time {:.1} s. CPU map baker; single-threaded collision. Query sets recorded from the {} drape. Definitions: see `src/bench/run.rs`.\n",
         if cfg.quick { " (--quick)" } else { "" },
-        res.wall_s
+        res.wall_s,
+        if cfg.record_exact { "exact".to_string() } else { format!("continuous (map {})", cfg.main_map_size) }
     );
     for n in &res.notes {
         let _ = writeln!(s, "- note: {n}");

@@ -26,6 +26,13 @@ pub struct BenchArgs {
     /// Frames per drape (overrides both the bunny and the garment default).
     #[arg(long)]
     pub frames: Option<u32>,
+    /// Record the query sets from the exact drape (neutral to the map size) instead of the
+    /// continuous drape at map 1024.
+    #[arg(long)]
+    pub record_exact: bool,
+    /// Particle counts of the scaling curve, comma separated (0 alone: skip it).
+    #[arg(long, value_delimiter = ',')]
+    pub particle_counts: Option<Vec<usize>>,
     /// No progress bar.
     #[arg(long)]
     pub no_progress: bool,
@@ -56,6 +63,10 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         cfg.frames_bunny = f.max(1);
         cfg.frames_garment = f.max(1);
     }
+    if let Some(n) = a.particle_counts {
+        cfg.particle_counts = n.into_iter().filter(|&n| n > 0).collect();
+    }
+    cfg.record_exact = a.record_exact;
     cfg.progress = !a.no_progress;
     let res = run_bench(&cfg)?;
     eprintln!(

@@ -7,8 +7,10 @@ use crate::params::SimParams;
 use glam::Vec3;
 
 /// A square sheet of about `particles` particles, horizontal, centred over `body` and a little
-/// above its top, of side 1.5 × its larger horizontal extent so that it covers it.
+/// above the top of its ε-offset surface (`params.epsilon_m`), of side 1.5 × its larger
+/// horizontal extent so that it covers it.
 pub fn sheet_cloth(body: &Aabb, particles: usize, params: &SimParams) -> Cloth {
+    let body = &body.padded(params.epsilon_m);
     let g = ((particles as f64).sqrt().round() as usize).max(2);
     let size = body.size();
     let side = 1.5 * size.x.max(size.z).max(1e-3);

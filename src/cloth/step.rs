@@ -5,7 +5,8 @@
 //! `ω² h² + 2 γ h < 4`, i.e. `h < (-γ + sqrt(γ² + 4 ω²)) / ω²`. The cloth's largest `ω²` and
 //! `γ` are bounded with Gershgorin's theorem on `M^-1/2 K M^-1/2` (and the same for damping):
 //! `ω²_max <= max_i Σ_j k_ij (1/m_i + 1/sqrt(m_i m_j))`. The step is a safety fraction of that
-//! bound, capped by `max_step_s`, and the frame is split into equal substeps.
+//! bound, capped by `max_step_s`, and the frame is split into equal substeps. Power iteration
+//! on the same operator tightens the Gershgorin bound (taken when smaller, with a 15 % margin).
 
 use super::{Cloth, Spring};
 use crate::params::SimParams;
@@ -41,6 +42,63 @@ fn damping_coeffs(springs: &[Spring], mass: &[f32], k: f32, ratio: f32) -> Vec<f
         .collect()
 }
 
+/// Safety factor on the power-iteration eigenvalue estimate (it converges from below).
+const POWER_MARGIN: f64 = 1.15;
+/// Power iterations: enough for the estimate to be within a few per cent on cloth meshes.
+const POWER_ITERATIONS: usize = 40;
+
+/// Largest eigenvalue of `M^-1/2 K M^-1/2` for springs `(i, j, k)` acting along their current
+/// directions (the linearised stiffness of all springs active), by power iteration.
+fn largest_eigenvalue(cloth: &Cloth, springs: &[(u32, u32, f64)]) -> f64 {
+    let n = cloth.len();
+    if n == 0 || springs.is_empty() {
+        return 0.0;
+    }
+    let inv_sqrt_m: Vec<f64> = cloth.mass.iter().map(|m| 1.0 / (*m as f64).sqrt()).collect();
+    let dirs: Vec<[f64; 3]> = springs
+        .iter()
+        .map(|&(i, j, _)| {
+            let d = (cloth.pos[j as usize] - cloth.pos[i as usize]).normalize_or(Vec3::X);
+            [d.x as f64, d.y as f64, d.z as f64]
+        })
+        .collect();
+    // a deterministic, high-frequency start vector (the stiffest modes alternate sign)
+    let mut v: Vec<[f64; 3]> = (0..n)
+        .map(|i| {
+            let h = (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40;
+            let a = (h % 1000) as f64 / 1000.0 - 0.5;
+            [a + 0.5, -a + 0.25, 0.5 * a - 0.3]
+        })
+        .collect();
+    let mut w = vec![[0.0f64; 3]; n];
+    let mut lambda = 0.0;
+    for _ in 0..POWER_ITERATIONS {
+        let norm = v.iter().map(|x| x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sum::<f64>().sqrt();
+        if norm <= 0.0 {
+            return lambda;
+        }
+        v.iter_mut().for_each(|x| x.iter_mut().for_each(|c| *c /= norm));
+        w.iter_mut().for_each(|x| *x = [0.0; 3]);
+        for (&(i, j, k), d) in springs.iter().zip(&dirs) {
+            let (i, j) = (i as usize, j as usize);
+            // y = M^-1/2 v; f = k d d^T (y_i - y_j); w_i += M^-1/2 f, w_j -= M^-1/2 f
+            let dy = [
+                v[i][0] * inv_sqrt_m[i] - v[j][0] * inv_sqrt_m[j],
+                v[i][1] * inv_sqrt_m[i] - v[j][1] * inv_sqrt_m[j],
+                v[i][2] * inv_sqrt_m[i] - v[j][2] * inv_sqrt_m[j],
+            ];
+            let s = k * (d[0] * dy[0] + d[1] * dy[1] + d[2] * dy[2]);
+            for c in 0..3 {
+                w[i][c] += inv_sqrt_m[i] * s * d[c];
+                w[j][c] -= inv_sqrt_m[j] * s * d[c];
+            }
+        }
+        lambda = v.iter().zip(&w).map(|(a, b)| a[0] * b[0] + a[1] * b[1] + a[2] * b[2]).sum::<f64>();
+        std::mem::swap(&mut v, &mut w);
+    }
+    lambda
+}
+
 /// Chooses the step from the explicit stability bound (see the module docs).
 pub fn stable_step(cloth: &Cloth, p: &SimParams) -> StepPlan {
     let n = cloth.len();
@@ -65,8 +123,26 @@ pub fn stable_step(cloth: &Cloth, p: &SimParams) -> StepPlan {
     for &[i, j] in &cloth.seams {
         add(i, j, p.seam_stiffness_n_per_m, 0.0);
     }
-    let w2 = kk.iter().cloned().fold(0.0f64, f64::max);
-    let g = cc.iter().cloned().fold(0.0f64, f64::max) + p.air_drag_per_s as f64;
+    // Gershgorin is a guaranteed bound; power iteration on the same operator gives the actual
+    // largest eigenvalue (from below), which we inflate by POWER_MARGIN. Take the smaller.
+    let gersh_w2 = kk.iter().cloned().fold(0.0f64, f64::max);
+    let gersh_g = cc.iter().cloned().fold(0.0f64, f64::max);
+    let ks: Vec<(u32, u32, f64)> = cloth
+        .stretch
+        .iter()
+        .map(|s| (s.i, s.j, p.stretch_stiffness_n_per_m as f64))
+        .chain(cloth.bend.iter().map(|s| (s.i, s.j, p.bend_stiffness_n_per_m as f64)))
+        .chain(cloth.seams.iter().map(|&[i, j]| (i, j, p.seam_stiffness_n_per_m as f64)))
+        .collect();
+    let cs: Vec<(u32, u32, f64)> = cloth
+        .stretch
+        .iter()
+        .zip(&stretch_c)
+        .map(|(s, c)| (s.i, s.j, *c as f64))
+        .chain(cloth.bend.iter().zip(&bend_c).map(|(s, c)| (s.i, s.j, *c as f64)))
+        .collect();
+    let w2 = gersh_w2.min(POWER_MARGIN * largest_eigenvalue(cloth, &ks));
+    let g = gersh_g.min(POWER_MARGIN * largest_eigenvalue(cloth, &cs)) + p.air_drag_per_s as f64;
     let bound = if w2 > 0.0 {
         (-g + (g * g + 4.0 * w2).sqrt()) / w2
     } else if g > 0.0 {

@@ -5,10 +5,15 @@
 //! - **Inside on one side** means the pixel is covered and the particle's depth is at or
 //!   behind the surface (`z >= dm`); an empty pixel is always outside. The particle is inside
 //!   the body when it is inside on both sides (Eq. 4).
+//! - **The surface** a map describes is bilinear between pixel centres where the four pixels
+//!   around a point are covered, and the pixel's own depth at silhouettes
+//!   ([`BodyMaps::surface_depth`]): a continuous surface rather than a staircase of pixels, so
+//!   resting cloth is not lifted by a stair at every pixel border.
 //! - **The walk** visits every pixel the 2D segment crosses (Amanatides–Woo traversal, the
 //!   "modified" DDA: no pixel skipped, unlike a one-pixel-per-major-step line rasteriser). In
-//!   each pixel the map depth is constant and the segment depth linear, so the crossing is found
-//!   exactly inside the pixel; a jump of the map at a pixel border is a crossing at the border.
+//!   each pixel the sign of (segment depth − surface depth) is checked at entry, middle and exit
+//!   and a sign change is located by bisection; a jump at a silhouette border is a crossing at
+//!   the border.
 //!   The segment is first clipped to the map window, so work is bounded by `2 · mapsize` pixels.
 //! - **Candidate choice**: the paper takes the candidate closest to P'. A candidate on one side
 //!   where the particle is still outside on the other side (it is beside the body, not in it)
@@ -69,7 +74,7 @@ pub enum Detection {
 /// Inside test on one side for a point already in that side's image space.
 #[inline]
 fn inside_side(maps: &BodyMaps, side: Side, i: Vec3) -> bool {
-    let d = maps.depth_at(side, i.x.floor() as i32, i.y.floor() as i32);
+    let d = maps.surface_depth(side, i.x, i.y);
     d < FAR && i.z >= d
 }
 
@@ -87,9 +92,12 @@ pub fn is_inside(maps: &BodyMaps, p: Vec3) -> bool {
 /// Depth penetration (normalised) of image point `i` on `side`, or None when outside there.
 #[inline]
 fn penetration(maps: &BodyMaps, side: Side, i: Vec3) -> Option<(f32, f32)> {
-    let d = maps.depth_at(side, i.x.floor() as i32, i.y.floor() as i32);
+    let d = maps.surface_depth(side, i.x, i.y);
     (d < FAR && i.z >= d).then_some((i.z - d, d))
 }
+
+/// Bisection steps that locate a crossing inside a pixel (2^-16 of its segment piece).
+const BISECTIONS: usize = 16;
 
 /// Upper bound on recorded crossings per side (more are ignored; the first ones matter).
 const MAX_CANDIDATES: usize = 8;
@@ -164,14 +172,30 @@ fn walk_side(
     let max_cells = (d.x.abs() + d.y.abs()) as usize + 4;
     for _ in 0..max_cells {
         let t_exit = tmx.min(tmy).min(t1);
-        let depth = maps.depth_at(side, ix, iy);
-        if depth < FAR {
-            let f0 = z_at(t_enter) - depth;
-            let f1 = z_at(t_exit) - depth;
+        if maps.depth_at(side, ix, iy) < FAR {
+            // f(t) = segment depth - surface depth, read in this pixel (bilinear inside it)
+            let f = |t: f32| {
+                let q = a2 + d * t;
+                z_at(t) - maps.surface_depth_in(side, ix, iy, q.x, q.y)
+            };
+            let f0 = f(t_enter);
+            let tm = 0.5 * (t_enter + t_exit);
+            let fm = f(tm);
+            let f1 = f(t_exit);
             let crossing = if !prev_inside && f0 >= 0.0 {
                 Some(t_enter)
-            } else if f0 < 0.0 && f1 >= 0.0 {
-                Some(t_enter + (-f0 / (f1 - f0)) * (t_exit - t_enter))
+            } else if f0 < 0.0 && (fm >= 0.0 || f1 >= 0.0) {
+                // bisection: exact for the planar case, a few ulps of a pixel otherwise
+                let (mut lo, mut hi) = if fm >= 0.0 { (t_enter, tm) } else { (tm, t_exit) };
+                for _ in 0..BISECTIONS {
+                    let mid = 0.5 * (lo + hi);
+                    if f(mid) >= 0.0 {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                Some(hi)
             } else {
                 None
             };

@@ -97,6 +97,37 @@ impl BodyMaps {
         self.side(side).depth[(y * s + x) as usize]
     }
 
+    /// The map's surface depth at image point `(x, y)` (pixels) read as pixel `(ix, iy)`:
+    /// [`FAR`] when that pixel is empty; otherwise bilinear between the four nearest pixel
+    /// centres when all four are covered (a continuous surface instead of a staircase of
+    /// pixels), and the pixel's own depth at silhouettes, where a neighbour is empty.
+    #[inline]
+    pub fn surface_depth_in(&self, side: Side, ix: i32, iy: i32, x: f32, y: f32) -> f32 {
+        let own = self.depth_at(side, ix, iy);
+        if own >= FAR {
+            return FAR;
+        }
+        let (u, v) = (x - 0.5, y - 0.5);
+        let (x0, y0) = (u.floor() as i32, v.floor() as i32);
+        let (fx, fy) = (u - x0 as f32, v - y0 as f32);
+        let d00 = self.depth_at(side, x0, y0);
+        let d10 = self.depth_at(side, x0 + 1, y0);
+        let d01 = self.depth_at(side, x0, y0 + 1);
+        let d11 = self.depth_at(side, x0 + 1, y0 + 1);
+        if d00 >= FAR || d10 >= FAR || d01 >= FAR || d11 >= FAR {
+            return own;
+        }
+        let a = d00 + (d10 - d00) * fx;
+        let b = d01 + (d11 - d01) * fx;
+        a + (b - a) * fy
+    }
+
+    /// [`Self::surface_depth_in`] at the pixel that contains `(x, y)`.
+    #[inline]
+    pub fn surface_depth(&self, side: Side, x: f32, y: f32) -> f32 {
+        self.surface_depth_in(side, x.floor() as i32, y.floor() as i32, x, y)
+    }
+
     /// Decoded unit normal at integer pixel `(x, y)`, or None where the map is empty.
     #[inline]
     pub fn normal_at(&self, side: Side, x: i32, y: i32) -> Option<Vec3> {

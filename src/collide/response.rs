@@ -25,15 +25,25 @@ pub fn slide(maps: &BodyMaps, c: Vec3, p: Vec3, n: Vec3, friction: f32) -> (Vec3
     if t_len <= cone || t_len <= 0.0 {
         return (c, true);
     }
-    let step = maps.frame.pixel_m(maps.size);
-    let mut q = c + tangential * (1.0 - cone / t_len);
-    for _ in 0..4 {
-        if !is_inside(maps, q) {
-            return (q, false);
-        }
-        q += step * n;
+    let q = c + tangential * (1.0 - cone / t_len);
+    if !is_inside(maps, q) {
+        return (q, false);
     }
-    (c, true)
+    // inside a stair: the smallest push along n that gets out, by bisection over 3 pixels
+    let far = q + 3.0 * maps.frame.pixel_m(maps.size) * n;
+    if is_inside(maps, far) {
+        return (c, true);
+    }
+    let (mut lo, mut hi) = (0.0f32, 1.0f32);
+    for _ in 0..8 {
+        let mid = 0.5 * (lo + hi);
+        if is_inside(maps, q.lerp(far, mid)) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    (q.lerp(far, hi), false)
 }
 
 /// Velocity of a particle that sticks (static friction): no tangential motion, the normal part

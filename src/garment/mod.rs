@@ -199,7 +199,7 @@ pub fn build_garment_with(
             let first = boundary.len() as u32;
             local_edges.push((0..=n as u32).map(|k| first + k).collect());
             boundary.extend(pts[..n].iter().map(|p| *p / u));
-            stitched_to.extend(std::iter::repeat(partner.get(&(pi, ei)).copied()).take(n));
+            stitched_to.extend(std::iter::repeat_n(partner.get(&(pi, ei)).copied(), n));
         }
         let nb = boundary.len() as u32;
         for e in &mut local_edges {
@@ -224,7 +224,15 @@ pub fn build_garment_with(
             outline: boundary.iter().map(|p| *p * u).collect(),
             rotation: r,
             translation: panel.translation,
-            arm: panel.label.as_deref() == Some("arm"),
+            arm: match panel.label.as_deref() {
+                Some(l) => l == "arm",
+                // unlabelled: a panel tilted 20-80 degrees in its plane is a sleeve
+                None => {
+                    let x = r * glam::DVec3::X;
+                    let tilt = x.y.abs().atan2(x.x.abs()).to_degrees();
+                    (20.0..=80.0).contains(&tilt) && (r * glam::DVec3::Z).z.abs() > 0.95
+                }
+            },
             points: base as usize..placed_units.len(),
             stitched_to,
         });

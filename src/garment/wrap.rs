@@ -90,7 +90,8 @@ pub fn wrap_panels(points: &mut [DVec3], panels: &[PanelPlacement]) {
             continue;
         };
         let found = families.iter_mut().find(|f| {
-            let same_axis = f.frame.x_axis.dot(frame.x_axis) > 0.995 && f.frame.z_axis.dot(frame.z_axis).abs() > 0.95;
+            let same_axis = f.frame.x_axis.dot(frame.x_axis) > 0.995
+                && f.frame.z_axis.dot(frame.z_axis).abs() > 0.95;
             let same_side = !arm || {
                 let a = panels[f.panels[0]].translation.x;
                 a.signum() == p.translation.x.signum()
@@ -198,7 +199,10 @@ fn wrap_family(points: &mut [DVec3], panels: &[PanelPlacement], fam: &Family) {
         .map(|&pi| outline_in_frame(&panels[pi], &fam.frame))
         .collect();
     let w_min = outlines.iter().map(|o| o.1).fold(f64::INFINITY, f64::min);
-    let w_max = outlines.iter().map(|o| o.1).fold(f64::NEG_INFINITY, f64::max);
+    let w_max = outlines
+        .iter()
+        .map(|o| o.1)
+        .fold(f64::NEG_INFINITY, f64::max);
     let w_c = 0.5 * (w_min + w_max);
     let front: Vec<bool> = outlines.iter().map(|o| o.1 >= w_c).collect();
     let s_min = outlines
@@ -209,7 +213,7 @@ fn wrap_family(points: &mut [DVec3], panels: &[PanelPlacement], fam: &Family) {
         .iter()
         .flat_map(|o| o.0.iter().map(|p| p.y))
         .fold(f64::NEG_INFINITY, f64::max);
-    if !(s_max > s_min) {
+    if s_max.partial_cmp(&s_min) != Some(std::cmp::Ordering::Greater) {
         return;
     }
     let nbins = ((s_max - s_min) / BIN_CM).ceil() as usize + 1;
@@ -228,6 +232,7 @@ fn wrap_family(points: &mut [DVec3], panels: &[PanelPlacement], fam: &Family) {
             .is_some_and(|j| front[j] != front[i])
     };
     let mut tubes: Vec<Vec<Option<Tube>>> = vec![vec![None; nbins]; np];
+    #[allow(clippy::needless_range_loop)]
     for b in 0..nbins {
         let s0 = s_of(b).min(s_max - 1e-6);
         let iv: Vec<Option<Span>> = outlines.iter().map(|o| interval_at(&o.0, s0)).collect();
@@ -245,8 +250,18 @@ fn wrap_family(points: &mut [DVec3], panels: &[PanelPlacement], fam: &Family) {
                 let joins = |m: &Merged| {
                     let (hp, hs) = m.hi_end;
                     (sp.lo <= m.hi + MERGE_GAP_CM && !m.hi_closed && !lo_closed)
-                        || panels[fam.panels[hp]].stitched_to.get(hs).copied().flatten() == Some(fam.panels[i])
-                        || panels[fam.panels[i]].stitched_to.get(sp.lo_seg).copied().flatten() == Some(fam.panels[hp])
+                        || panels[fam.panels[hp]]
+                            .stitched_to
+                            .get(hs)
+                            .copied()
+                            .flatten()
+                            == Some(fam.panels[i])
+                        || panels[fam.panels[i]]
+                            .stitched_to
+                            .get(sp.lo_seg)
+                            .copied()
+                            .flatten()
+                            == Some(fam.panels[hp])
                 };
                 match side.last_mut() {
                     Some(last) if joins(last) => {
@@ -306,7 +321,11 @@ fn wrap_family(points: &mut [DVec3], panels: &[PanelPlacement], fam: &Family) {
             // per side: (lo, lo closed, hi, hi closed)
             let mut ext = [(f64::INFINITY, false, f64::NEG_INFINITY, false); 2];
             for &m in &members {
-                let (side, iv) = if m < nf { (0, &fr[m]) } else { (1, &bk[m - nf]) };
+                let (side, iv) = if m < nf {
+                    (0, &fr[m])
+                } else {
+                    (1, &bk[m - nf])
+                };
                 width[side] += iv.width;
                 count[side] += 1;
                 if iv.lo < ext[side].0 {
@@ -330,7 +349,11 @@ fn wrap_family(points: &mut [DVec3], panels: &[PanelPlacement], fam: &Family) {
                 )
             };
             for &m in &members {
-                let (side, iv) = if m < nf { (0, &fr[m]) } else { (1, &bk[m - nf]) };
+                let (side, iv) = if m < nf {
+                    (0, &fr[m])
+                } else {
+                    (1, &bk[m - nf])
+                };
                 for &(i, off) in &iv.members {
                     // arc = u + arc_offset: the side's panels laid end to end (gaps between
                     // panels sewn together removed), centred on the axis; a side made of
@@ -373,7 +396,9 @@ fn wrap_family(points: &mut [DVec3], panels: &[PanelPlacement], fam: &Family) {
         }
         // Where the tube is open (armholes, a panel alone), hold the girth of the nearest
         // height where it is closed: the fabric there covers only part of the body's girth.
-        let closed: Vec<usize> = (0..nbins).filter(|&b| row[b].is_some_and(|t| t.closed)).collect();
+        let closed: Vec<usize> = (0..nbins)
+            .filter(|&b| row[b].is_some_and(|t| t.closed))
+            .collect();
         if !closed.is_empty() {
             for (b, t) in filled.iter_mut().enumerate() {
                 if row[b].is_some_and(|t| t.closed) {
@@ -381,7 +406,13 @@ fn wrap_family(points: &mut [DVec3], panels: &[PanelPlacement], fam: &Family) {
                 }
                 let k = closed.partition_point(|&c| c < b);
                 let near = match (k.checked_sub(1).map(|i| closed[i]), closed.get(k)) {
-                    (Some(l), Some(&r)) => if b - l <= r - b { l } else { r },
+                    (Some(l), Some(&r)) => {
+                        if b - l <= r - b {
+                            l
+                        } else {
+                            r
+                        }
+                    }
                     (Some(l), None) => l,
                     (None, Some(&r)) => r,
                     (None, None) => b,
@@ -489,7 +520,11 @@ impl Ellipse {
         let mut l = arc.abs();
         let full = 2.0 * half;
         l %= full;
-        let (l, mirror) = if l > half { (full - l, true) } else { (l, false) };
+        let (l, mirror) = if l > half {
+            (full - l, true)
+        } else {
+            (l, false)
+        };
         let k = self.table.partition_point(|&x| x < l).clamp(1, TABLE_N);
         let (l0, l1) = (self.table[k - 1], self.table[k]);
         let f = if l1 > l0 { (l - l0) / (l1 - l0) } else { 0.0 };
@@ -522,10 +557,31 @@ mod tests {
     #[test]
     fn front_and_back_rectangles_close_into_a_tube() {
         // front panel u in [-10, 20] at w = +20, back u in [-15, 15] at w = -20 (60 + 30)
-        let rect = |x0: f64, x1: f64| vec![DVec2::new(x0, 0.0), DVec2::new(x1, 0.0), DVec2::new(x1, 30.0), DVec2::new(x0, 30.0)];
+        let rect = |x0: f64, x1: f64| {
+            vec![
+                DVec2::new(x0, 0.0),
+                DVec2::new(x1, 0.0),
+                DVec2::new(x1, 30.0),
+                DVec2::new(x0, 30.0),
+            ]
+        };
         let panels = vec![
-            PanelPlacement { outline: rect(-10.0, 20.0), rotation: DMat3::IDENTITY, translation: DVec3::new(0.0, 100.0, 20.0), arm: false, points: 0..2, stitched_to: vec![None, Some(1), None, Some(1)] },
-            PanelPlacement { outline: rect(-15.0, 15.0), rotation: DMat3::IDENTITY, translation: DVec3::new(0.0, 100.0, -20.0), arm: false, points: 2..4, stitched_to: vec![None, Some(0), None, Some(0)] },
+            PanelPlacement {
+                outline: rect(-10.0, 20.0),
+                rotation: DMat3::IDENTITY,
+                translation: DVec3::new(0.0, 100.0, 20.0),
+                arm: false,
+                points: 0..2,
+                stitched_to: vec![None, Some(1), None, Some(1)],
+            },
+            PanelPlacement {
+                outline: rect(-15.0, 15.0),
+                rotation: DMat3::IDENTITY,
+                translation: DVec3::new(0.0, 100.0, -20.0),
+                arm: false,
+                points: 2..4,
+                stitched_to: vec![None, Some(0), None, Some(0)],
+            },
         ];
         // right side seam: front (20, 115), back (15, 115); left: front (-10), back (-15)
         let mut pts = vec![
