@@ -138,6 +138,9 @@ impl Simulation {
         let p = &self.params;
         let mut fs = FrameStats { substeps: self.plan.substeps, dt_s: self.plan.dt_s, ..Default::default() };
         self.cloth.in_contact.iter_mut().for_each(|c| *c = false);
+        if !self.cloth.pin_until_s.is_empty() {
+            self.cloth.release_pins(self.time_s);
+        }
         let mut t = self.time_s;
         for _ in 0..self.plan.substeps {
             let ease = if p.gravity_ease_s > 0.0 { (t / p.gravity_ease_s as f64).min(1.0) as f32 } else { 1.0 };

@@ -1,6 +1,7 @@
 //! GPU tests on whatever adapter exists (lavapipe in CI): GPU vs CPU bake agreement, the
 //! offscreen scene renderer against a golden image, and the real app under Xvfb.
 //! Without an adapter they skip with a notice, except in CI (`CI` set), where they fail.
+#![cfg(feature = "viewer")]
 
 use glam::{Quat, Vec3};
 use tryon::bake::bake_cpu;

@@ -129,6 +129,8 @@ struct LaneView {
     tex_id: egui::TextureId,
     avatar_revision: u64,
     snapshot_revision: u64,
+    /// What the texture holds now (camera, options, size); None: must render.
+    drawn: Option<(crate::gpu::render::OrbitCamera, crate::gpu::render::RenderOptions, (u32, u32))>,
 }
 
 impl LaneView {
@@ -153,6 +155,7 @@ impl LaneView {
             tex_id,
             avatar_revision: u64::MAX,
             snapshot_revision: u64::MAX,
+            drawn: None,
         })
     }
 
@@ -198,6 +201,7 @@ impl LaneView {
         self.texture = texture;
         self.view = view;
         self.targets = targets;
+        self.drawn = None;
     }
 }
 
@@ -438,6 +442,7 @@ impl WindowState {
             if l.avatar_revision != self.model.avatar_revision {
                 l.renderer.set_avatar(&self.gpu, Some(&self.model.body));
                 l.avatar_revision = self.model.avatar_revision;
+                l.drawn = None;
             }
             let rev = revision.unwrap_or(u64::MAX - 1);
             if l.snapshot_revision != rev {
@@ -448,7 +453,18 @@ impl WindowState {
                     colliding: &c.in_contact,
                 });
                 l.renderer.set_cloth(&self.gpu, cloth);
+                l.drawn = None;
             }
+            // the texture keeps its picture: draw only when something in it changed
+            let key = (
+                self.model.camera,
+                self.model.settings.render.clone(),
+                (l.texture.width(), l.texture.height()),
+            );
+            if l.drawn.as_ref() == Some(&key) {
+                continue;
+            }
+            l.drawn = Some(key);
             l.renderer.render(
                 &self.gpu,
                 &mut encoder,
@@ -474,6 +490,8 @@ impl WindowState {
             // freeing before this frame's draw is safe: egui no longer references them
             self.egui_renderer.free_texture(id);
         }
+        let t_acquire = Instant::now();
+        let tess_ms = (t_acquire - t_render).as_secs_f64() * 1e3 - record_ms;
         let frame = match self.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(f)
             | wgpu::CurrentSurfaceTexture::Suboptimal(f) => f,
@@ -487,6 +505,7 @@ impl WindowState {
                 return Ok(());
             }
         };
+        let acquire_ms = t_acquire.elapsed().as_secs_f64() * 1e3;
         let view = frame
             .texture
             .create_view(&wgpu::TextureViewDescriptor::default());
@@ -544,10 +563,13 @@ impl WindowState {
         self.gpu
             .queue
             .submit(extra.into_iter().chain([encoder.finish()]));
+        let t_present = Instant::now();
         self.window.pre_present_notify();
         self.gpu.queue.present(frame);
         let render_ms = t_render.elapsed().as_secs_f64() * 1e3;
+        let present_ms = t_present.elapsed().as_secs_f64() * 1e3;
         if self.timing_log {
+            eprintln!("tryon: redraw: tessellate+textures {tess_ms:.1} ms, acquire {acquire_ms:.1} ms, present {present_ms:.1} ms");
             eprintln!(
                 "tryon: redraw: poll {poll_ms:.1} ms, ui {ui_ms:.1} ms, scene record {record_ms:.1} ms, total render {render_ms:.1} ms"
             );

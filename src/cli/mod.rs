@@ -1,6 +1,7 @@
 //! Command-line parsing and dispatch (the contract in `spec/cli.md`).
 
 mod bake;
+mod bench;
 mod drape;
 mod inspect;
 mod mannequin;
@@ -30,6 +31,8 @@ enum Command {
     Inspect(inspect::InspectArgs),
     /// Generate the parametric default mannequin from measurements.
     MakeMannequin(mannequin::MannequinArgs),
+    /// Run time against error: continuous vs discrete vs the exact reference.
+    Bench(bench::BenchArgs),
     /// The numerical stability suite.
     Stress(stress::StressArgs),
 }
@@ -44,6 +47,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Inspect(a)) => inspect::run(a),
         Some(Command::MakeMannequin(a)) => mannequin::run(a),
         Some(Command::Stress(a)) => stress::run(a),
+        Some(Command::Bench(a)) => bench::run(a),
     }
 }
 

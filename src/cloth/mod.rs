@@ -27,6 +27,10 @@ pub struct Cloth {
     pub mass: Vec<f32>,
     /// Pinned particles do not move.
     pub pinned: Vec<bool>,
+    /// Temporary pins: particle `i` is released (unpinned) once the simulated time reaches
+    /// `pin_until_s[i]` seconds (0: no temporary pin). Empty means none. Draping tools hold a
+    /// waistband or collar like this while the seams close.
+    pub pin_until_s: Vec<f32>,
     /// Set for particles that collided during the last frame.
     pub in_contact: Vec<bool>,
     /// Triangles (indices into `pos`), oriented so their normal is the fabric's right side.
@@ -72,6 +76,7 @@ impl Cloth {
             prev: positions.clone(),
             vel: vec![Vec3::ZERO; n],
             pinned: vec![false; n],
+            pin_until_s: Vec::new(),
             in_contact: vec![false; n],
             force: vec![Vec3::ZERO; n],
             mass,
@@ -101,6 +106,21 @@ impl Cloth {
             .zip(&self.mass)
             .map(|(v, m)| 0.5 * *m as f64 * v.length_squared() as f64)
             .sum()
+    }
+
+    /// Releases the temporary pins whose time has come (see `pin_until_s`); returns how many.
+    pub fn release_pins(&mut self, time_s: f64) -> usize {
+        let mut released = 0;
+        for (i, until) in self.pin_until_s.iter_mut().enumerate() {
+            if *until > 0.0 && time_s >= *until as f64 {
+                *until = 0.0;
+                if let Some(p) = self.pinned.get_mut(i) {
+                    *p = false;
+                    released += 1;
+                }
+            }
+        }
+        released
     }
 
     /// Largest particle speed, metres per second.

@@ -20,9 +20,10 @@
 //!   cannot be where it entered; we take the smallest-t candidate at which the particle is
 //!   inside on both sides, and fall back to the paper's rule when none qualifies.
 //! - **Sub-pixel segment**: handled by the same walk (a single pixel, exact depth crossing).
-//! - **P' already inside** (or no crossing found, e.g. both ends inside): the particle is pushed
-//!   to the nearest surface along ±z (the side with the smaller depth penetration), with that
-//!   map's normal. Such contacts are counted as `degenerate`.
+//! - **P' already inside** (or no crossing found, e.g. both ends inside): the side with the
+//!   smaller depth penetration gives the surface and its normal; the particle goes out along
+//!   that normal by the least distance that tests outside (bisection up to the z penetration),
+//!   and straight out along ±z when that fails. Such contacts are counted as `degenerate`.
 //! - **Grazing silhouettes**: a crossing at a silhouette border takes the normal of the covered
 //!   pixel it enters; a pixel without a normal falls back to the direction opposite the motion.
 //! - The contact point is backed off towards P' by [`BACKOFF_M`] so that it tests outside next
@@ -250,21 +251,36 @@ fn nearest_z(maps: &BodyMaps, p: Vec3, motion: Vec3) -> Contact {
         (None, Some((_, db))) => (Side::Back, bi, db),
         (None, None) => (Side::Front, fi, fi.z),
     };
-    // just outside the surface: a hair in front of it in that camera's depth
-    let back_off = BACKOFF_M / f.depth_range_m();
-    let point = f.from_side_image(Vec3::new(i.x, i.y, (surface - back_off).max(0.0)), side, n);
     let fallback = match side {
         Side::Front => Vec3::Z,
         Side::Back => -Vec3::Z,
     };
     let fallback = if motion.length_squared() > 0.0 { -motion.normalize() } else { fallback };
-    Contact {
-        point,
-        normal: normal_or(maps, side, i.x.floor() as i32, i.y.floor() as i32, fallback),
-        side,
-        t: 1.0,
-        kind: ContactKind::NearestZ,
+    let normal = normal_or(maps, side, i.x.floor() as i32, i.y.floor() as i32, fallback);
+    // Prefer the shortest way out along the surface normal: the z penetration `dz` projected
+    // on the normal reaches the tangent plane (`dz |n_z|`), which on a steep flank is far
+    // shorter than the z move itself. Search up to `dz` along n by bisection.
+    let dz = (i.z - surface).max(0.0) * f.depth_range_m();
+    let far = p + normal * (dz + BACKOFF_M);
+    if dz > 0.0 && !is_inside(maps, far) {
+        let (mut lo, mut hi) = (0.0f32, 1.0f32);
+        for _ in 0..BISECTIONS {
+            let mid = 0.5 * (lo + hi);
+            if is_inside(maps, p.lerp(far, mid)) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let point = p.lerp(far, hi) + normal * BACKOFF_M;
+        if !is_inside(maps, point) {
+            return Contact { point, normal, side, t: 1.0, kind: ContactKind::NearestZ };
+        }
     }
+    // otherwise straight out along that camera's z: a hair in front of the surface
+    let back_off = BACKOFF_M / f.depth_range_m();
+    let point = f.from_side_image(Vec3::new(i.x, i.y, (surface - back_off).max(0.0)), side, n);
+    Contact { point, normal, side, t: 1.0, kind: ContactKind::NearestZ }
 }
 
 /// The paper's continuous detection for a particle that moved from `prev` (P') to `p` (P).
