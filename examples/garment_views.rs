@@ -162,6 +162,10 @@ fn main() -> anyhow::Result<()> {
         body_box.min.y,
         body_box.max.y
     );
+    println!(
+        "right side outward: {:.1} % of the area",
+        100.0 * tryon::garment::fit::outward_fraction(&sim.cloth.pos, &sim.cloth.triangles, &exact)
+    );
     for f in 0..=frames {
         if dump.contains(&f) {
             for side in [false, true] {

@@ -85,8 +85,9 @@ pub fn export_garment(
 ) -> anyhow::Result<()> {
     let format = ExportFormat::from_path(path)?;
     let mesh = garment_mesh(positions, triangles)?;
-    let uvs = (uvs.len() == positions.len() && uvs.iter().all(|t| t[0].is_finite() && t[1].is_finite()))
-        .then_some(uvs);
+    let uvs = (uvs.len() == positions.len()
+        && uvs.iter().all(|t| t[0].is_finite() && t[1].is_finite()))
+    .then_some(uvs);
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .map_err(|e| anyhow::anyhow!("cannot create folder {}: {e}", dir.display()))?;

@@ -113,9 +113,11 @@ pub fn build_cloth(garment: &GarmentSpec, body: &TriMesh, params: &SimParams) ->
     match garment {
         GarmentSpec::Sheet { particles } => Ok((crate::cloth::sheet::sheet_cloth(&body.aabb(), *particles, params), None)),
         GarmentSpec::Pattern(path) => {
-            let g = crate::garment::load_garment(path, &body.aabb(), params)?;
-            let cloth = crate::garment::sew::garment_to_cloth(&g, params);
+            let g = crate::garment::load_garment_on(path, body, params)?;
+            let mut cloth = crate::garment::sew::garment_to_cloth(&g, params);
             let weld: crate::sim::WeldFn = crate::garment::sew::weld_close_seams;
+            // seams pre-closed on the body are sewn before the first step
+            weld(&mut cloth, params);
             Ok((cloth, Some(weld)))
         }
     }

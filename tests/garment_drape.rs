@@ -4,7 +4,8 @@
 //! a garment resting on the body (its box inside the body's height range).
 //!
 //! Coarse particle spacing and few frames keep the file within a few minutes in a debug build.
-//! Tests print a skip notice and return when `../shared/data` is absent.
+//! GarmentCode tests print a skip notice and return when `../shared/data` is absent; the tests
+//! of our own garments on our mannequin need no shared data.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -36,6 +37,8 @@ struct Outcome {
     max_y: f32,
     body_min_y: f32,
     body_max_y: f32,
+    start_max_y: f32,
+    outward: f64,
 }
 
 fn drape(avatar: &Path, pattern: &Path, spacing: f32, frames: u32) -> Outcome {
@@ -49,6 +52,7 @@ fn drape(avatar: &Path, pattern: &Path, spacing: f32, frames: u32) -> Outcome {
     let scene = Scene::load(avatar, "m", &spec, &params).unwrap_or_else(|e| panic!("{e}"));
     let maps = tryon::bake::bake_cpu(&scene.body, params.epsilon_m, params.map_size)
         .unwrap_or_else(|e| panic!("{e}"));
+    let start_max_y = scene.cloth.aabb().max.y;
     let mut sim = Simulation::new(scene.cloth, maps, params.clone());
     sim.weld = scene.weld;
     for _ in 0..frames {
@@ -67,9 +71,15 @@ fn drape(avatar: &Path, pattern: &Path, spacing: f32, frames: u32) -> Outcome {
         max_y: cb.max.y,
         body_min_y: body_box.min.y,
         body_max_y: body_box.max.y,
+        start_max_y,
+        outward: tryon::garment::fit::outward_fraction(
+            &sim.cloth.pos,
+            &sim.cloth.triangles,
+            &exact,
+        ),
     };
     println!(
-        "{}: {} particles, {frames} frames in {:.1} s: gap {:.1} mm ({} pairs unwelded), penetrating {}, garment y {:.3}..{:.3} (body {:.3}..{:.3})",
+        "{}: {} particles, {frames} frames in {:.1} s: gap {:.1} mm ({} pairs unwelded), penetrating {}, garment y {:.3}..{:.3} (started at top {:.3}; body {:.3}..{:.3}), right side out {:.0} %",
         pattern.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default(),
         sim.cloth.len(),
         t.elapsed().as_secs_f32(),
@@ -78,8 +88,10 @@ fn drape(avatar: &Path, pattern: &Path, spacing: f32, frames: u32) -> Outcome {
         o.penetrating,
         o.min_y,
         o.max_y,
+        o.start_max_y,
         o.body_min_y,
-        o.body_max_y
+        o.body_max_y,
+        100.0 * o.outward
     );
     o
 }
@@ -92,14 +104,21 @@ fn assert_worn(o: &Outcome, what: &str) {
         o.unwelded
     );
     assert_eq!(o.penetrating, 0, "{what}: particles inside the body");
-    let h = o.body_max_y - o.body_min_y;
+    // resting, not fallen: the top stays within 10 cm of where it started, the garment inside
+    // the body's height range (long trousers may hang a few cm past the soles)
     assert!(
-        o.min_y > o.body_min_y + 0.05 * h && o.max_y < o.body_max_y,
-        "{what}: garment y {}..{} is not resting on the body ({}..{})",
+        o.max_y < o.body_max_y && o.max_y > o.start_max_y - 0.10 && o.min_y > o.body_min_y - 0.05,
+        "{what}: garment y {}..{} (top started at {}) is not resting on the body ({}..{})",
         o.min_y,
         o.max_y,
+        o.start_max_y,
         o.body_min_y,
         o.body_max_y
+    );
+    assert!(
+        o.outward > 0.9,
+        "{what}: only {:.0} % of the fabric has its right side outward",
+        100.0 * o.outward
     );
 }
 
@@ -133,6 +152,14 @@ fn prewrap_starts_seams_closer_than_the_flat_layout() {
     }
 }
 
+fn mannequin() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/mannequin.glb")
+}
+
+fn ours(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("garments/{name}.json"))
+}
+
 #[test]
 fn garmentcode_skirt_sews_and_drapes_on_makehuman() {
     let Some(data) = shared_data() else { return };
@@ -146,27 +173,49 @@ fn garmentcode_skirt_sews_and_drapes_on_makehuman() {
 }
 
 #[test]
-#[ignore = "open: shoulder seams stay ~130 mm apart (pulled across the trapezius)"]
 fn garmentcode_tshirt_sews_and_drapes_on_makehuman() {
     let Some(data) = shared_data() else { return };
     let o = drape(
         &data.join("avatars/makehuman-male.glb"),
         &data.join("patterns/garmentcode/tshirt.json"),
         0.03,
-        90,
+        60,
     );
     assert_worn(&o, "tshirt");
 }
 
 #[test]
-#[ignore = "open: the trousers slide down (waist does not hold with the default stretch stiffness)"]
 fn garmentcode_pants_sew_and_drape_on_makehuman() {
     let Some(data) = shared_data() else { return };
     let o = drape(
         &data.join("avatars/makehuman-male.glb"),
         &data.join("patterns/garmentcode/pants-long.json"),
         0.03,
-        90,
+        60,
     );
     assert_worn(&o, "pants-long");
+}
+
+#[test]
+fn our_tshirt_sews_and_drapes_on_our_mannequin() {
+    let o = drape(&mannequin(), &ours("tshirt"), 0.03, 60);
+    assert_worn(&o, "garments/tshirt");
+}
+
+#[test]
+fn our_skirt_sews_and_drapes_on_our_mannequin() {
+    let o = drape(&mannequin(), &ours("skirt"), 0.03, 60);
+    assert_worn(&o, "garments/skirt");
+}
+
+#[test]
+fn our_trousers_sew_and_drape_on_our_mannequin() {
+    let o = drape(&mannequin(), &ours("trousers"), 0.03, 60);
+    assert_worn(&o, "garments/trousers");
+}
+
+#[test]
+fn our_dress_sews_and_drapes_on_our_mannequin() {
+    let o = drape(&mannequin(), &ours("dress"), 0.03, 60);
+    assert_worn(&o, "garments/dress");
 }

@@ -130,7 +130,11 @@ struct LaneView {
     avatar_revision: u64,
     snapshot_revision: u64,
     /// What the texture holds now (camera, options, size); None: must render.
-    drawn: Option<(crate::gpu::render::OrbitCamera, crate::gpu::render::RenderOptions, (u32, u32))>,
+    drawn: Option<(
+        crate::gpu::render::OrbitCamera,
+        crate::gpu::render::RenderOptions,
+        (u32, u32),
+    )>,
 }
 
 impl LaneView {
@@ -142,11 +146,8 @@ impl LaneView {
     ) -> anyhow::Result<LaneView> {
         let renderer = SceneRenderer::new(gpu, OFFSCREEN_FORMAT, samples)?;
         let (texture, view, targets) = Self::textures(gpu, samples, w, h);
-        let tex_id = egui_renderer.register_native_texture(
-            &gpu.device,
-            &view,
-            wgpu::FilterMode::Linear,
-        );
+        let tex_id =
+            egui_renderer.register_native_texture(&gpu.device, &view, wgpu::FilterMode::Linear);
         Ok(LaneView {
             renderer,
             texture,
@@ -190,8 +191,7 @@ impl LaneView {
         if (self.texture.width(), self.texture.height()) == (w, h) {
             return;
         }
-        let (texture, view, targets) =
-            Self::textures(gpu, self.renderer.sample_count(), w, h);
+        let (texture, view, targets) = Self::textures(gpu, self.renderer.sample_count(), w, h);
         egui_renderer.update_egui_texture_from_wgpu_texture(
             &gpu.device,
             &view,
@@ -458,7 +458,7 @@ impl WindowState {
             // the texture keeps its picture: draw only when something in it changed
             let key = (
                 self.model.camera,
-                self.model.settings.render.clone(),
+                self.model.settings.render,
                 (l.texture.width(), l.texture.height()),
             );
             if l.drawn.as_ref() == Some(&key) {
@@ -579,7 +579,9 @@ impl WindowState {
         }
         if shot {
             match self.save_screenshot(window_shot.as_ref()) {
-                Ok(p) => self.model.notify(format!("screenshot saved to {}", p.display())),
+                Ok(p) => self
+                    .model
+                    .notify(format!("screenshot saved to {}", p.display())),
                 Err(e) => self.model.report(format!("screenshot failed: {e:#}")),
             }
             self.window.request_redraw();
@@ -657,7 +659,8 @@ impl WindowState {
         let dir = self.model.settings.screenshot_dir.clone();
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("cannot create the folder {}", dir.display()))?;
-        let name = picture::screenshot_name(&self.model.settings.params, self.model.settings.compare);
+        let name =
+            picture::screenshot_name(&self.model.settings.params, self.model.settings.compare);
         let path = dir.join(name);
         img.save(&path)
             .with_context(|| format!("cannot write {}", path.display()))?;

@@ -8,20 +8,20 @@
 //! Every fallible command leaves the current scene as it was and records a message in
 //! [`Model::error`] for the UI to show.
 
+use super::worker::{LaneSnapshot, SceneInput, SimWorker, Snapshot, WorkerCmd};
+use crate::cloth::Cloth;
 use crate::collide::maps::{BodyMaps, FAR};
 use crate::collide::Side;
 use crate::gpu::bake::GpuBaker;
 use crate::gpu::render::{OrbitCamera, RenderOptions};
-use crate::cloth::Cloth;
 use crate::gpu::Gpu;
 use crate::mesh::TriMesh;
 use crate::params::SimParams;
 use crate::scene::GarmentSpec;
-use super::worker::{LaneSnapshot, SceneInput, SimWorker, Snapshot, WorkerCmd};
-use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Settings kept between runs in `settings.json` under the user's config directory.

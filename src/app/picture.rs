@@ -198,7 +198,11 @@ pub fn heat_color(t: f32) -> [u8; 3] {
         (0.75, [240.0, 210.0, 40.0]),
         (1.0, [220.0, 40.0, 30.0]),
     ];
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 1.0 };
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
     for w in stops.windows(2) {
         let ((t0, c0), (t1, c1)) = (w[0], w[1]);
         if t <= t1 {
@@ -242,7 +246,10 @@ pub fn heat_render(
         .collect();
     let normals = {
         let mut acc = vec![Vec3::ZERO; n];
-        for t in triangles.iter().filter(|t| t.iter().all(|&i| (i as usize) < n)) {
+        for t in triangles
+            .iter()
+            .filter(|t| t.iter().all(|&i| (i as usize) < n))
+        {
             let [a, b, c] = t.map(|i| positions[i as usize]);
             let nn = (b - a).cross(c - a);
             if nn.is_finite() {
@@ -263,7 +270,10 @@ pub fn heat_render(
             [0, 1, 2].map(|k| c[k] as f32 * lambert)
         })
         .collect();
-    for t in triangles.iter().filter(|t| t.iter().all(|&i| (i as usize) < n)) {
+    for t in triangles
+        .iter()
+        .filter(|t| t.iter().all(|&i| (i as usize) < n))
+    {
         let (Some(a), Some(b), Some(c)) = (
             screen[t[0] as usize],
             screen[t[1] as usize],
@@ -296,9 +306,8 @@ pub fn heat_render(
                 let k = (y as u32 * width + x as u32) as usize;
                 if z < zbuf[k] {
                     zbuf[k] = z;
-                    let col = [0, 1, 2].map(|j| {
-                        (w0 * ca[j] + w1 * cb[j] + w2 * cc[j]).clamp(0.0, 255.0) as u8
-                    });
+                    let col = [0, 1, 2]
+                        .map(|j| (w0 * ca[j] + w1 * cb[j] + w2 * cc[j]).clamp(0.0, 255.0) as u8);
                     img.put_pixel(x as u32, y as u32, Rgba([col[0], col[1], col[2], 255]));
                 }
             }
@@ -313,7 +322,8 @@ pub fn heat_legend(img: &mut RgbaImage, max_value: f32, unit: &str, caption: &st
     let (w, h) = (img.width() as i32, img.height() as i32);
     let bar_w = (w / 3).clamp(120, 360);
     let (x, y) = (16, h - 56);
-    fill_rect(img, x - 8, y - 30, bar_w + 16, 74, [15, 18, 24, 200]);
+    let box_w = bar_w.max(text_width(15.0, caption) as i32);
+    fill_rect(img, x - 8, y - 30, box_w + 16, 74, [15, 18, 24, 200]);
     draw_text(
         img,
         x as f32,
@@ -326,7 +336,14 @@ pub fn heat_legend(img: &mut RgbaImage, max_value: f32, unit: &str, caption: &st
         let c = heat_color(i as f32 / (bar_w - 1).max(1) as f32);
         fill_rect(img, x + i, y, 1, 14, [c[0], c[1], c[2], 255]);
     }
-    draw_text(img, x as f32, (y + 32) as f32, 14.0, "0", [230, 230, 230, 255]);
+    draw_text(
+        img,
+        x as f32,
+        (y + 32) as f32,
+        14.0,
+        "0",
+        [230, 230, 230, 255],
+    );
     let hi = format!("{max_value:.1} {unit}");
     let tw = text_width(14.0, &hi);
     draw_text(
@@ -350,7 +367,10 @@ mod tests {
         assert_eq!(&ts[8..9], "-");
         let name = screenshot_name(&SimParams::default(), false);
         assert!(name.starts_with("tryon-"));
-        assert!(name.ends_with("-continuous-eps5mm-map1024-fric0.6.png"), "{name}");
+        assert!(
+            name.ends_with("-continuous-eps5mm-map1024-fric0.6.png"),
+            "{name}"
+        );
         let name = screenshot_name(&SimParams::default(), true);
         assert!(name.contains("-compare-"), "{name}");
     }

@@ -264,7 +264,10 @@ fn view_images(ui: &mut egui::Ui, model: &Model, st: &mut UiState, rect: Rect) {
         let text = lines.join("\n");
         let galley = painter.layout_no_wrap(text, egui::FontId::proportional(14.0), Color32::WHITE);
         let at = r.left_bottom() + egui::vec2(16.0, -galley.size().y - 16.0);
-        let bg = Rect::from_min_size(at - egui::vec2(8.0, 6.0), galley.size() + egui::vec2(16.0, 12.0));
+        let bg = Rect::from_min_size(
+            at - egui::vec2(8.0, 6.0),
+            galley.size() + egui::vec2(16.0, 12.0),
+        );
         painter.rect_filled(bg, 4.0, Color32::from_rgba_unmultiplied(15, 18, 24, 200));
         painter.galley(at, galley, Color32::WHITE);
     }
@@ -435,7 +438,12 @@ fn controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds: &mut V
 }
 
 /// Screenshot and export controls.
-fn output_controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds: &mut Vec<Command>) {
+fn output_controls(
+    ui: &mut egui::Ui,
+    model: &mut Model,
+    st: &mut UiState,
+    cmds: &mut Vec<Command>,
+) {
     ui.horizontal(|ui| {
         if ui
             .button("Screenshot")
@@ -444,7 +452,10 @@ fn output_controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds:
         {
             st.screenshot_requested = true;
         }
-        ui.checkbox(&mut model.settings.screenshot_panels, "whole window (debug maps)");
+        ui.checkbox(
+            &mut model.settings.screenshot_panels,
+            "whole window (debug maps)",
+        );
     });
     ui.horizontal(|ui| {
         ui.label("folder");
@@ -458,7 +469,11 @@ fn output_controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds:
                 model.settings.screenshot_dir = PathBuf::from(t);
             }
         }
-        if ui.button("…").on_hover_text("choose the screenshot folder").clicked() {
+        if ui
+            .button("…")
+            .on_hover_text("choose the screenshot folder")
+            .clicked()
+        {
             if let Some(dir) = rfd::FileDialog::new()
                 .set_directory(&model.settings.screenshot_dir)
                 .pick_folder()
@@ -484,9 +499,9 @@ fn output_controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds:
             match picked {
                 Some(p) => cmds.push(Command::Export(p)),
                 // no dialog could open (no portal): it returns at once; use the default path
-                None if t0.elapsed() < std::time::Duration::from_millis(300) => {
-                    cmds.push(Command::Export(model.settings.screenshot_dir.join(default_name)))
-                }
+                None if t0.elapsed() < std::time::Duration::from_millis(300) => cmds.push(
+                    Command::Export(model.settings.screenshot_dir.join(default_name)),
+                ),
                 None => {}
             }
         }
@@ -702,24 +717,42 @@ fn stats(ui: &mut egui::Ui, model: &Model, st: &UiState) {
         ui.end_row();
     });
     ui.separator();
-    egui::Grid::new("lane grid").num_columns(8).striped(true).show(ui, |ui| {
-        for h in ["method", "sim time", "contacts", "inside (maps)", "penetrating", "contact std", "ms/step", "max speed"] {
-            ui.label(egui::RichText::new(h).strong());
-        }
-        ui.end_row();
-        for l in model.lanes() {
-            let acc = l.accuracy.as_ref();
-            ui.label(l.mode.name());
-            ui.label(format!("{:.2} s", l.time_s));
-            ui.label(format!("{}", l.last_frame.particles_in_contact));
-            ui.label(format!("{}", l.penetrations));
-            ui.label(acc.map(|a| format!("{}", a.penetrating_particles)).unwrap_or_else(|| "…".into()));
-            ui.label(acc.map(|a| format!("{:.3} mm", a.contact_distance_mm.std)).unwrap_or_else(|| "…".into()));
-            ui.label(format!("{:.2}", l.ms_per_step));
-            ui.label(format!("{:.3} m/s", l.max_speed));
+    egui::Grid::new("lane grid")
+        .num_columns(8)
+        .striped(true)
+        .show(ui, |ui| {
+            for h in [
+                "method",
+                "sim time",
+                "contacts",
+                "inside (maps)",
+                "penetrating",
+                "contact std",
+                "ms/step",
+                "max speed",
+            ] {
+                ui.label(egui::RichText::new(h).strong());
+            }
             ui.end_row();
-        }
-    });
+            for l in model.lanes() {
+                let acc = l.accuracy.as_ref();
+                ui.label(l.mode.name());
+                ui.label(format!("{:.2} s", l.time_s));
+                ui.label(format!("{}", l.last_frame.particles_in_contact));
+                ui.label(format!("{}", l.penetrations));
+                ui.label(
+                    acc.map(|a| format!("{}", a.penetrating_particles))
+                        .unwrap_or_else(|| "…".into()),
+                );
+                ui.label(
+                    acc.map(|a| format!("{:.3} mm", a.contact_distance_mm.std))
+                        .unwrap_or_else(|| "…".into()),
+                );
+                ui.label(format!("{:.2}", l.ms_per_step));
+                ui.label(format!("{:.3} m/s", l.max_speed));
+                ui.end_row();
+            }
+        });
     let series = |f: fn(&super::model::FrameSample) -> f64| -> egui_plot::PlotPoints<'static> {
         model
             .history

@@ -22,6 +22,12 @@ pub struct DrapeArgs {
     /// Print progress every this many frames (0: quiet).
     #[arg(long, default_value_t = 0)]
     progress: u32,
+    /// Export the draped garment (.glb or .obj, with normals and pattern UVs).
+    #[arg(long)]
+    export: Option<PathBuf>,
+    /// Render the draped scene offscreen to this PNG (1280x960).
+    #[arg(long)]
+    screenshot: Option<PathBuf>,
 }
 
 /// Runs `tryon drape`.
@@ -112,8 +118,29 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
         }
         None => super::print_stdout(&json)?,
     }
+    if let Some(path) = &a.export {
+        tryon::export::export_garment(path, &sim.cloth.pos, &sim.cloth.triangles, &sim.cloth.uvs)?;
+        eprintln!("tryon: garment exported to {}", path.display());
+    }
+    if let Some(path) = &a.screenshot {
+        screenshot(&scene.body, &sim, path)?;
+    }
     if diverged {
         anyhow::bail!("the simulation diverged (see the report)");
     }
     Ok(())
+}
+
+#[cfg(feature = "viewer")]
+fn screenshot(body: &tryon::mesh::TriMesh, sim: &Simulation, path: &std::path::Path) -> anyhow::Result<()> {
+    use tryon::gpu::render::{screenshot_scene, ClothDraw, RenderOptions, Scene as DrawScene};
+    let cloth = ClothDraw { positions: &sim.cloth.pos, triangles: &sim.cloth.triangles, colliding: &sim.cloth.in_contact };
+    screenshot_scene(&DrawScene { avatar: Some(body), cloth: Some(cloth), options: RenderOptions::default() }, 1280, 960, path)?;
+    eprintln!("tryon: screenshot written to {}", path.display());
+    Ok(())
+}
+
+#[cfg(not(feature = "viewer"))]
+fn screenshot(_: &tryon::mesh::TriMesh, _: &Simulation, _: &std::path::Path) -> anyhow::Result<()> {
+    anyhow::bail!("--screenshot needs the `viewer` feature (the offscreen renderer)")
 }

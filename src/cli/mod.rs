@@ -1,6 +1,8 @@
 //! Command-line parsing and dispatch (the contract in `spec/cli.md`).
 
 mod bake;
+#[cfg(feature = "viewer")]
+mod compare;
 mod bench;
 mod drape;
 mod inspect;
@@ -35,6 +37,9 @@ enum Command {
     Bench(bench::BenchArgs),
     /// The numerical stability suite.
     Stress(stress::StressArgs),
+    /// Discrete vs continuous collision side by side: PNG, close-up and JSON.
+    #[cfg(feature = "viewer")]
+    Compare(compare::CompareArgs),
 }
 
 /// Runs the parsed command line.
@@ -47,6 +52,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Inspect(a)) => inspect::run(a),
         Some(Command::MakeMannequin(a)) => mannequin::run(a),
         Some(Command::Stress(a)) => stress::run(a),
+        #[cfg(feature = "viewer")]
+        Some(Command::Compare(a)) => compare::run(a),
         Some(Command::Bench(a)) => bench::run(a),
     }
 }

@@ -11,9 +11,9 @@
 //!   resting cloth is not lifted by a stair at every pixel border.
 //! - **The walk** visits every pixel the 2D segment crosses (Amanatides–Woo traversal, the
 //!   "modified" DDA: no pixel skipped, unlike a one-pixel-per-major-step line rasteriser). In
-//!   each pixel the sign of (segment depth − surface depth) is checked at entry, middle and exit
-//!   and a sign change is located by bisection; a jump at a silhouette border is a crossing at
-//!   the border.
+//!   each pixel the sign of (segment depth − surface depth) is checked at entry and exit and a
+//!   sign change is located by regula falsi; a jump at a silhouette border is a crossing at the
+//!   border.
 //!   The segment is first clipped to the map window, so work is bounded by `2 · mapsize` pixels.
 //! - **Candidate choice**: the paper takes the candidate closest to P'. A candidate on one side
 //!   where the particle is still outside on the other side (it is beside the body, not in it)
@@ -97,8 +97,10 @@ fn penetration(maps: &BodyMaps, side: Side, i: Vec3) -> Option<(f32, f32)> {
     (d < FAR && i.z >= d).then_some((i.z - d, d))
 }
 
-/// Bisection steps that locate a crossing inside a pixel (2^-16 of its segment piece).
-const BISECTIONS: usize = 16;
+/// Bisection steps of the fallback push-out search (1/1024 of its range).
+const BISECTIONS: usize = 10;
+/// Regula-falsi steps that locate a crossing inside a pixel (exact on a planar patch).
+const REFINE_STEPS: usize = 3;
 
 /// Upper bound on recorded crossings per side (more are ignored; the first ones matter).
 const MAX_CANDIDATES: usize = 8;
@@ -180,20 +182,24 @@ fn walk_side(
                 z_at(t) - maps.surface_depth_in(side, ix, iy, q.x, q.y)
             };
             let f0 = f(t_enter);
-            let tm = 0.5 * (t_enter + t_exit);
-            let fm = f(tm);
             let f1 = f(t_exit);
             let crossing = if !prev_inside && f0 >= 0.0 {
                 Some(t_enter)
-            } else if f0 < 0.0 && (fm >= 0.0 || f1 >= 0.0) {
-                // bisection: exact for the planar case, a few ulps of a pixel otherwise
-                let (mut lo, mut hi) = if fm >= 0.0 { (t_enter, tm) } else { (tm, t_exit) };
-                for _ in 0..BISECTIONS {
-                    let mid = 0.5 * (lo + hi);
-                    if f(mid) >= 0.0 {
-                        hi = mid;
+            } else if f0 < 0.0 && f1 >= 0.0 {
+                // regula falsi: exact for a planar surface, a few steps for a bilinear patch
+                let (mut lo, mut hi, mut flo, mut fhi) = (t_enter, t_exit, f0, f1);
+                for _ in 0..REFINE_STEPS {
+                    let t = lo + (-flo / (fhi - flo)) * (hi - lo);
+                    if !(t > lo && t < hi) {
+                        break;
+                    }
+                    let ft = f(t);
+                    if ft >= 0.0 {
+                        hi = t;
+                        fhi = ft;
                     } else {
-                        lo = mid;
+                        lo = t;
+                        flo = ft;
                     }
                 }
                 Some(hi)
@@ -426,6 +432,25 @@ mod tests {
         // entry into A at its silhouette x = 0.2 (pixel border), t = 0.1 / 0.45
         assert!((c.point.x - 0.2).abs() < 1e-3, "{}", c.point);
         assert!((c.t - 0.1 / 0.45).abs() < 1e-3, "t = {}", c.t);
+    }
+
+    #[test]
+    fn sloped_surface_is_found_between_pixel_centres() {
+        // front depth a plane in x: 0.4 + 0.002 per pixel (a 11° slope seen by the camera);
+        // the bilinear surface is exact on it, a nearest-pixel staircase would be off by a step
+        let mut m = slabs(&[(-0.3, 0.3)]);
+        for py in 30..70 {
+            for px in 20..80 {
+                m.front.depth[py * 100 + px] = 0.4 + 0.002 * (px as f32 + 0.5 - 50.0);
+            }
+        }
+        for x in [0.0137f32, -0.0911, 0.1049] {
+            let c = contact(&m, Vec3::new(x, 0.5, 0.3), Vec3::new(x, 0.5, 0.0));
+            // depth at image x = (x + 0.5) * 100 → surface z = 0.5 - depth (W = 1, box from -0.5)
+            let depth = 0.4 + 0.002 * ((x + 0.5) * 100.0 - 50.0);
+            let want = 0.5 - depth;
+            assert!((c.point.z - want).abs() < 2e-5, "x {x}: {} vs {want}", c.point.z);
+        }
     }
 
     #[test]

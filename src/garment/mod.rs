@@ -7,6 +7,7 @@
 //! of samples and the triangulation never inserts points on the outline.
 
 pub mod curve;
+pub mod fit;
 pub mod panel_mesh;
 pub mod pattern;
 pub mod place;
@@ -108,6 +109,31 @@ pub fn panel_curves(panel: &pattern::Panel) -> Vec<EdgeCurve> {
 pub fn load_garment(path: &Path, body: &Aabb, params: &SimParams) -> Result<Garment, PatternError> {
     let pattern = read_pattern(path)?;
     build_garment(&pattern, body, params.particle_spacing_m as f64).map(|(g, _)| g)
+}
+
+/// Loads a pattern like [`load_garment`] and finishes it on the real body mesh ([`fit`]):
+/// seams the wrap left open are pre-closed clear of the body, particles inside the body are
+/// pushed out and the panels are oriented with their right side outward.
+pub fn load_garment_on(
+    path: &Path,
+    body: &TriMesh,
+    params: &SimParams,
+) -> Result<Garment, PatternError> {
+    let mut g = load_garment(path, &body.aabb(), params)?;
+    finish_on_body(&mut g, body);
+    Ok(g)
+}
+
+/// The body-aware steps of [`load_garment_on`] on an already built garment.
+pub fn finish_on_body(g: &mut Garment, body: &TriMesh) {
+    let exact = crate::mesh::exact::ExactBody::new(body);
+    for _ in 0..3 {
+        if fit::preclose_seams(&mut g.positions, &g.seams, &exact) == 0 {
+            break;
+        }
+    }
+    fit::push_out(&mut g.positions, &exact, fit::CLEARANCE_M);
+    fit::orient_outward(&g.positions, &mut g.triangles, &g.panel_of_vertex, &exact);
 }
 
 /// Meshes a parsed pattern at `spacing_m` metres, pre-wraps its panels around the body parts

@@ -65,14 +65,19 @@ pub fn max_seam_gap_mm(positions: &[Vec3], seams: &[[u32; 2]]) -> f32 {
         * 1000.0
 }
 
-/// Builds the cloth for a garment: springs at the flat-pattern rest lengths, masses from
+/// Builds the cloth for a garment: springs at the flat-pattern rest lengths (from the UVs, so
+/// the wrap and the pre-closing do not change them), masses from the flat areas and
 /// `params.density_kg_per_m2`, seam pairs and UVs copied.
 pub fn garment_to_cloth(g: &Garment, params: &SimParams) -> Cloth {
-    let mut c = Cloth::from_mesh(
-        g.positions.clone(),
-        g.triangles.clone(),
-        params.density_kg_per_m2,
-    );
+    let flat_ok = g.uvs.len() == g.positions.len();
+    let rest: Vec<Vec3> = if flat_ok {
+        g.uvs.iter().map(|u| Vec3::new(u[0], u[1], 0.0)).collect()
+    } else {
+        g.positions.clone()
+    };
+    let mut c = Cloth::from_mesh(rest, g.triangles.clone(), params.density_kg_per_m2);
+    c.pos = g.positions.clone();
+    c.prev = g.positions.clone();
     c.seams = g.seams.clone();
     c.uvs = g.uvs.clone();
     c
