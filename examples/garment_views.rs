@@ -43,7 +43,8 @@ fn render(
     let light = Vec3::new(0.4, 0.6, 1.0).normalize();
     let mut draw = |p: [Vec3; 3], garment: bool| {
         let n = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
-        let nv = if side { Vec3::new(-n.z, n.y, n.x) } else { n };
+        // the side view looks from -X toward +X (front to the right): view z is -x
+        let nv = if side { Vec3::new(n.z, n.y, -n.x) } else { n };
         let facing = nv.z >= 0.0;
         let shade = (0.3 + 0.7 * nv.dot(light).abs()).min(1.0);
         let s = p.map(|q| {

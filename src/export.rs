@@ -2,9 +2,11 @@
 //! or Wavefront OBJ (`.obj` with `vt` and `vn`), with per-vertex normals and the panel UVs
 //! (`Cloth::uvs`, the flat pattern coordinates in metres).
 //!
-//! Both formats keep the vertex list exactly as simulated, one entry per particle, in order, so
-//! [`crate::mesh::import::load_mesh`] reads back the same vertex and triangle counts (the OBJ
-//! faces use the same index for `v`, `vt` and `vn`, so no importer needs to split or merge).
+//! Both formats write the same vertex list ([`ExportMesh`]): the particles the triangles use,
+//! numbered in the order the triangles first reference them (the order OBJ readers such as
+//! `tobj` rebuild), so [`crate::mesh::import::load_mesh`] reads back exactly the exported
+//! vertices, triangles and positions from either file. OBJ faces use one index for `v`, `vt`
+//! and `vn`, so no importer needs to split or merge vertices.
 
 use crate::mesh::TriMesh;
 use glam::Vec3;
@@ -39,8 +41,57 @@ impl ExportFormat {
     }
 }
 
-/// The cloth as a [`TriMesh`] with area-weighted, unwelded per-particle normals (the same
-/// normals the viewer shades with).
+/// The mesh an export writes.
+#[derive(Debug, Clone)]
+pub struct ExportMesh {
+    /// Positions, area-weighted unwelded normals (as the viewer shades) and triangles.
+    pub mesh: TriMesh,
+    /// Pattern coordinates per exported vertex, metres (None when the cloth has none).
+    pub uvs: Option<Vec<[f32; 2]>>,
+    /// The particle each exported vertex comes from.
+    pub source: Vec<u32>,
+}
+
+/// The cloth as an [`ExportMesh`]: unreferenced particles (welded away) are dropped and the
+/// rest renumbered by first use in `triangles`. `uvs` are kept when there is one per particle.
+pub fn export_mesh(
+    positions: &[Vec3],
+    triangles: &[[u32; 3]],
+    uvs: &[[f32; 2]],
+) -> anyhow::Result<ExportMesh> {
+    let full = garment_mesh(positions, triangles)?;
+    let mut new_of = vec![u32::MAX; positions.len()];
+    let mut source = Vec::new();
+    let tris: Vec<[u32; 3]> = full
+        .triangles
+        .iter()
+        .map(|t| {
+            t.map(|i| {
+                let slot = &mut new_of[i as usize];
+                if *slot == u32::MAX {
+                    *slot = source.len() as u32;
+                    source.push(i);
+                }
+                *slot
+            })
+        })
+        .collect();
+    let pick = |v: &[Vec3]| source.iter().map(|&i| v[i as usize]).collect::<Vec<_>>();
+    let uvs_ok =
+        uvs.len() == positions.len() && uvs.iter().all(|t| t[0].is_finite() && t[1].is_finite());
+    Ok(ExportMesh {
+        mesh: TriMesh {
+            positions: pick(&full.positions),
+            normals: pick(&full.normals),
+            triangles: tris,
+        },
+        uvs: uvs_ok.then(|| source.iter().map(|&i| uvs[i as usize]).collect()),
+        source,
+    })
+}
+
+/// The cloth as a [`TriMesh`] (every particle, in order) with area-weighted, unwelded
+/// per-particle normals (the same normals the viewer shades with).
 pub fn garment_mesh(positions: &[Vec3], triangles: &[[u32; 3]]) -> anyhow::Result<TriMesh> {
     let n = positions.len();
     if n == 0 || triangles.is_empty() {
@@ -84,18 +135,16 @@ pub fn export_garment(
     uvs: &[[f32; 2]],
 ) -> anyhow::Result<()> {
     let format = ExportFormat::from_path(path)?;
-    let mesh = garment_mesh(positions, triangles)?;
-    let uvs = (uvs.len() == positions.len()
-        && uvs.iter().all(|t| t[0].is_finite() && t[1].is_finite()))
-    .then_some(uvs);
+    let ex = export_mesh(positions, triangles, uvs)?;
+    let (mesh, uvs) = (&ex.mesh, ex.uvs.as_deref());
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .map_err(|e| anyhow::anyhow!("cannot create folder {}: {e}", dir.display()))?;
     }
     match format {
-        ExportFormat::Glb => crate::mesh::gltf_write::write_glb(path, &mesh, uvs)?,
+        ExportFormat::Glb => crate::mesh::gltf_write::write_glb(path, mesh, uvs)?,
         ExportFormat::Obj => {
-            let text = obj_text(&mesh, uvs);
+            let text = obj_text(mesh, uvs);
             std::fs::write(path, text)
                 .map_err(|e| anyhow::anyhow!("{}: cannot write file: {e}", path.display()))?;
         }

@@ -49,10 +49,26 @@ fn check_round_trip(ext: &str) {
         cloth.triangles.len(),
         "{ext}: triangle count"
     );
-    for (a, b) in loaded.mesh.positions.iter().zip(&cloth.pos) {
+    let ex = tryon::export::export_mesh(&cloth.pos, &cloth.triangles, &cloth.uvs).unwrap();
+    // a sheet uses every particle: the export keeps them all
+    assert_eq!(ex.mesh.positions.len(), cloth.pos.len());
+    for (a, b) in loaded.mesh.positions.iter().zip(&ex.mesh.positions) {
         assert!((*a - *b).abs().max_element() <= 1e-5, "{ext}: {a} vs {b}");
     }
-    assert_eq!(loaded.mesh.triangles, cloth.triangles, "{ext}: triangles");
+    assert_eq!(loaded.mesh.triangles, ex.mesh.triangles, "{ext}: triangles");
+    // every triangle corner is where its particle was
+    for (lt, ct) in loaded.mesh.triangles.iter().zip(&cloth.triangles) {
+        for k in 0..3 {
+            let (a, b) = (
+                loaded.mesh.positions[lt[k] as usize],
+                cloth.pos[ct[k] as usize],
+            );
+            assert!(
+                (a - b).abs().max_element() <= 1e-5,
+                "{ext}: corner {a} vs {b}"
+            );
+        }
+    }
     assert!(loaded
         .mesh
         .normals
@@ -74,7 +90,8 @@ fn glb_export_round_trips_and_validates() {
     assert_eq!(reader.read_normals().unwrap().count(), cloth.len());
     let uvs: Vec<[f32; 2]> = reader.read_tex_coords(0).unwrap().into_f32().collect();
     assert_eq!(uvs.len(), cloth.len());
-    for (a, b) in uvs.iter().zip(&cloth.uvs) {
+    let ex = tryon::export::export_mesh(&cloth.pos, &cloth.triangles, &cloth.uvs).unwrap();
+    for (a, b) in uvs.iter().zip(ex.uvs.as_deref().unwrap()) {
         assert!((a[0] - b[0]).abs() < 1e-6 && (a[1] - b[1]).abs() < 1e-6);
     }
 }
@@ -109,8 +126,7 @@ fn export_rejects_bad_input_without_panicking() {
     );
 }
 
-/// Mean brightness spread (max - min of the column means) inside a half: a rendered scene has
-/// structure, an empty one is flat.
+/// A rendered half has many distinct colours; an empty (cleared) one has a few.
 fn has_content(img: &image::RgbaImage, x0: u32, x1: u32) -> bool {
     let mut distinct = std::collections::HashSet::new();
     for y in (0..img.height()).step_by(7) {
@@ -166,4 +182,17 @@ fn compare_writes_two_halves_a_zoom_and_json() {
     assert_eq!(json["discrete"]["collision"], "discrete");
     assert_eq!(json["continuous"]["collision"], "continuous");
     assert!(json["continuous"]["contact_distance_mm"]["std"].is_number());
+}
+
+#[test]
+fn export_drops_unreferenced_particles() {
+    let pts = [Vec3::ZERO, Vec3::splat(9.0), Vec3::X, Vec3::Y];
+    let ex = tryon::export::export_mesh(&pts, &[[3, 0, 2]], &[[0.0, 0.0]; 4]).unwrap();
+    assert_eq!(ex.source, vec![3, 0, 2]);
+    assert_eq!(ex.mesh.triangles, vec![[0, 1, 2]]);
+    assert_eq!(ex.mesh.positions, vec![Vec3::Y, Vec3::ZERO, Vec3::X]);
+    let path = tmp("compact.obj");
+    tryon::export::export_garment(&path, &pts, &[[3, 0, 2]], &[]).unwrap();
+    let loaded = load_mesh(&path, Units::M).unwrap();
+    assert_eq!(loaded.mesh.positions, ex.mesh.positions);
 }

@@ -104,10 +104,15 @@ fn assert_worn(o: &Outcome, what: &str) {
         o.unwelded
     );
     assert_eq!(o.penetrating, 0, "{what}: particles inside the body");
-    // resting, not fallen: the top stays within 10 cm of where it started, the garment inside
-    // the body's height range (long trousers may hang a few cm past the soles)
+    // resting, not fallen: the top ends above half the body's height and at most 15 cm below
+    // where it started (a skirt put on at the waist settles on the hips), everything inside the
+    // body's height range (long trousers may hang a few cm past the soles)
+    let half = 0.5 * (o.body_min_y + o.body_max_y);
     assert!(
-        o.max_y < o.body_max_y && o.max_y > o.start_max_y - 0.10 && o.min_y > o.body_min_y - 0.05,
+        o.max_y < o.body_max_y
+            && o.max_y > half
+            && o.max_y > o.start_max_y - 0.15
+            && o.min_y > o.body_min_y - 0.05,
         "{what}: garment y {}..{} (top started at {}) is not resting on the body ({}..{})",
         o.min_y,
         o.max_y,

@@ -320,8 +320,9 @@ impl Model {
                 self.report(msg);
             }
         }
-        if !snap.playing {
-            self.playing = false;
+        if snap.commands >= self.worker.sent() {
+            // the worker has seen every command: its state is current (it pauses on divergence)
+            self.playing = snap.playing;
         }
         if snap.scene_revision != self.last_scene_revision {
             self.last_scene_revision = snap.scene_revision;

@@ -110,11 +110,14 @@ pub struct Snapshot {
     pub at_rest: bool,
     /// A problem to show (divergence), with a counter so the UI shows each once.
     pub message: Option<(u64, String)>,
+    /// Commands the worker had applied when it published this (see [`SimWorker::sent`]).
+    pub commands: u64,
 }
 
 /// The UI's handle on the simulation thread.
 pub struct SimWorker {
     tx: Sender<WorkerCmd>,
+    sent: std::cell::Cell<u64>,
     latest: Arc<Mutex<Option<Arc<Snapshot>>>>,
     thread: Option<std::thread::JoinHandle<()>>,
 }
@@ -131,6 +134,7 @@ impl SimWorker {
             .spawn(move || Worker::new(rx, shared, wake).run())?;
         Ok(SimWorker {
             tx,
+            sent: std::cell::Cell::new(0),
             latest,
             thread: Some(thread),
         })
@@ -138,7 +142,15 @@ impl SimWorker {
 
     /// Sends a command; a worker that has stopped is ignored (the UI keeps working).
     pub fn send(&self, cmd: WorkerCmd) {
-        let _ = self.tx.send(cmd);
+        if self.tx.send(cmd).is_ok() {
+            self.sent.set(self.sent.get() + 1);
+        }
+    }
+
+    /// Commands sent so far: a snapshot with [`Snapshot::commands`] at least this reflects them
+    /// all (older ones may still say "playing" after a pause, or the reverse).
+    pub fn sent(&self) -> u64 {
+        self.sent.get()
     }
 
     /// The newest snapshot, if one was published since the last call.
@@ -186,6 +198,7 @@ struct Worker {
     revision: u64,
     scene_revision: u64,
     message: Option<(u64, String)>,
+    commands: u64,
     last_measure: Instant,
     next_frame: Instant,
 }
@@ -210,6 +223,7 @@ impl Worker {
             revision: 0,
             scene_revision: 0,
             message: None,
+            commands: 0,
             last_measure: Instant::now(),
             next_frame: Instant::now(),
         }
@@ -246,6 +260,7 @@ impl Worker {
             match cmd {
                 Some(WorkerCmd::Quit) => return,
                 Some(c) => {
+                    self.commands += 1;
                     let step_once = matches!(c, WorkerCmd::Step);
                     self.apply(c);
                     if step_once {
@@ -472,6 +487,7 @@ impl Worker {
             playing: self.playing,
             at_rest: self.at_rest,
             message: self.message.clone(),
+            commands: self.commands,
         };
         match self.latest.lock() {
             Ok(mut g) => *g = Some(Arc::new(snap)),

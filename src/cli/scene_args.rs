@@ -23,16 +23,16 @@ pub struct SceneArgs {
     #[arg(long)]
     pub map_size: Option<u32>,
     /// Body offset ε in metres.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub epsilon: Option<f32>,
     /// Friction coefficient C_fric, 0..1.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub friction: Option<f32>,
     /// Restitution coefficient C_res, 0..1.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub restitution: Option<f32>,
     /// Garment particle spacing in metres.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub spacing: Option<f32>,
     /// All parameters as a JSON file (the `params.all` object of a report); flags override it.
     #[arg(long)]
