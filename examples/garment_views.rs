@@ -163,6 +163,12 @@ fn main() -> anyhow::Result<()> {
         body_box.min.y,
         body_box.max.y
     );
+    if let Ok(raw) = tryon::garment::load_garment(&files[1], &body_box, &params) {
+        println!(
+            "before fitting to the body: right side outward {:.1} % of the area",
+            100.0 * tryon::garment::fit::outward_fraction(&raw.positions, &raw.triangles, &exact)
+        );
+    }
     println!(
         "right side outward: {:.1} % of the area",
         100.0 * tryon::garment::fit::outward_fraction(&sim.cloth.pos, &sim.cloth.triangles, &exact)
@@ -198,6 +204,30 @@ fn main() -> anyhow::Result<()> {
                 cb.max.z,
                 sim.cloth.kinetic_energy(),
                 wall.elapsed().as_secs_f32()
+            );
+        }
+        if f == frames {
+            // how far the fabric is from its flat rest shape (tension only: stretch > 1)
+            let mut strain: Vec<f32> = sim
+                .cloth
+                .stretch
+                .iter()
+                .map(|s| {
+                    sim.cloth.pos[s.i as usize].distance(sim.cloth.pos[s.j as usize])
+                        / s.rest_m.max(1e-9)
+                })
+                .collect();
+            strain.sort_unstable_by(f32::total_cmp);
+            let q = |x: f64| {
+                strain
+                    .get(((strain.len() as f64 - 1.0) * x) as usize)
+                    .copied()
+            };
+            println!(
+                "edge length / rest: median {:.3}, 99th percentile {:.3}, max {:.3}",
+                q(0.5).unwrap_or(1.0),
+                q(0.99).unwrap_or(1.0),
+                q(1.0).unwrap_or(1.0)
             );
         }
         if f < frames {

@@ -100,8 +100,8 @@ def tshirt(path):
     sv = [(0, 0), (22, 1.5), (22, 17.5), (0, 19)]
     se = [(0, 1, None, 'under', None), (1, 2, None, 'cuff', 'cuff'), (2, 3, None, 'top', None),
           (3, 0, quad(0.5, -0.15), 'cap', None)]
-    slf = P('left_sleeve_f', sv, se, (31, 118, 17), (0, 0, -45), label='arm')
-    slb = reversed_loop(P('left_sleeve_b', sv, se, (31, 118, -12), (0, 0, -45), label='arm'), 'left_sleeve_b')
+    slf = P('left_sleeve_f', sv, se, (17, 125, 17), (0, 0, -45), label='arm')
+    slb = reversed_loop(P('left_sleeve_b', sv, se, (17, 125, -12), (0, 0, -45), label='arm'), 'left_sleeve_b')
     srf = mirrored(slf, 'right_sleeve_f')
     srb = mirrored(slb, 'right_sleeve_b')
     panels = [f, b, slf, slb, srf, srb]

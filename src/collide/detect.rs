@@ -303,6 +303,13 @@ pub fn continuous_contact(maps: &BodyMaps, prev: Vec3, p: Vec3) -> Contact {
     for (k, side) in sides.into_iter().enumerate() {
         let a = f.to_side_image(prev, side, n);
         let b = f.to_side_image(p, side, n);
+        // Both ends inside on this side and in the same pixel: the segment cannot leave the
+        // surface and come back in, so there is no crossing to find (the common case of a
+        // particle resting on the other side's surface); skip the walk.
+        let same_pixel = a.x.floor() == b.x.floor() && a.y.floor() == b.y.floor();
+        if same_pixel && inside_side(maps, side, a) && inside_side(maps, side, b) {
+            continue;
+        }
         counts[k] = walk_side(maps, side, a, b, &mut cands[k]);
     }
     for k in 0..2 {

@@ -35,7 +35,7 @@ pub fn slide(maps: &BodyMaps, c: Vec3, p: Vec3, n: Vec3, friction: f32) -> (Vec3
         return (c, true);
     }
     let (mut lo, mut hi) = (0.0f32, 1.0f32);
-    for _ in 0..8 {
+    for _ in 0..6 {
         let mid = 0.5 * (lo + hi);
         if is_inside(maps, q.lerp(far, mid)) {
             lo = mid;

@@ -1,6 +1,9 @@
 //! Garments from sewing patterns: GarmentCode / GPG pattern JSON ([`pattern`]) → edge curves
 //! sampled at the particle spacing ([`curve`]) → triangulated panels ([`panel_mesh`]) → placed
-//! around and fitted to the avatar ([`place`]) → seam pairs and welding ([`sew`]).
+//! around and fitted to the avatar ([`place`], [`wrap`]) → finished on the real body mesh
+//! ([`fit`]: seams pre-closed clear of the body, particles pushed out, right side outward) → seam
+//! pairs and welding ([`sew`]). The cloth keeps the flat pattern's rest lengths, so the start
+//! shape's distortion relaxes in the first frames.
 //!
 //! Units: pattern files use 1/`units_in_meter` m (usually cm); everything leaving this module is
 //! in metres. Vertex correspondence along every stitch is exact: both edges get the same number
