@@ -2,6 +2,8 @@
 //! `gltf` crate's own import/validation) and a smoke test of `tryon compare` on a small scene
 //! (GPU: skipped with a notice where no adapter exists, never in CI).
 
+#![allow(clippy::unwrap_used)]
+
 use glam::Vec3;
 use std::path::PathBuf;
 use tryon::mesh::import::{load_mesh, Units};

@@ -18,8 +18,8 @@ fn blend(img: &mut RgbaImage, x: i32, y: i32, c: [u8; 4], a: f32) {
     }
     let a = (a * c[3] as f32 / 255.0).clamp(0.0, 1.0);
     let p = img.get_pixel_mut(x as u32, y as u32);
-    for k in 0..3 {
-        p.0[k] = (p.0[k] as f32 * (1.0 - a) + c[k] as f32 * a).round() as u8;
+    for (dst, src) in p.0.iter_mut().zip(c).take(3) {
+        *dst = (*dst as f32 * (1.0 - a) + src as f32 * a).round() as u8;
     }
     p.0[3] = p.0[3].max((a * 255.0) as u8);
 }
@@ -216,6 +216,7 @@ pub fn heat_color(t: f32) -> [u8; 3] {
 /// Rasterises the cloth seen through `clip_from_world` into a `width × height` image, each
 /// vertex coloured by `value[i] / max_value` on [`heat_color`], Gouraud-shaded by a simple
 /// head light so folds stay readable. Pixels without cloth are dark grey.
+#[allow(clippy::too_many_arguments)]
 pub fn heat_render(
     positions: &[Vec3],
     triangles: &[[u32; 3]],

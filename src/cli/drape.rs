@@ -8,6 +8,9 @@ use tryon::report::{self, AvatarInfo, DrapeReport, GarmentInfo, ParamInfo, Timin
 use tryon::scene::Scene;
 use tryon::sim::Simulation;
 
+/// A particle faster than this (metres per second) means the simulation has gone wrong.
+const DIVERGED_SPEED_M_PER_S: f32 = 100.0;
+
 /// Options of `tryon drape`.
 #[derive(Debug, clap::Args)]
 pub struct DrapeArgs {
@@ -46,7 +49,7 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
     let limit = body_box.padded(body_box.size().max_element().max(0.1) * 3.0);
     for f in 0..a.frames {
         last = sim.step_frame();
-        if sim.cloth.has_nan() || sim.cloth.pos.iter().any(|p| !limit.contains(*p)) {
+        if sim.cloth.has_nan() || sim.cloth.pos.iter().any(|p| !limit.contains(*p)) || sim.cloth.max_speed() > DIVERGED_SPEED_M_PER_S {
             diverged = true;
             eprintln!("tryon: warning: the cloth diverged at frame {f}; stopping");
             break;

@@ -45,7 +45,15 @@ pub fn collide_particles(
         if pinned[i] || !bbox.contains(pos[i]) {
             continue;
         }
-        if let Detection::Inside(c) = detect(maps, mode, prev[i], pos[i]) {
+        if let Detection::Inside(mut c) = detect(maps, mode, prev[i], pos[i]) {
+            // A swept contact means the particle moved into the body; a normal that says it
+            // moved out (Vassilev's front/back choice on a body whose box centre is not its
+            // middle, or a silhouette pixel) would let Eq. (5) keep the inward velocity step
+            // after step while the position is held: use the reverse motion instead.
+            let motion = pos[i] - prev[i];
+            if c.kind != ContactKind::NearestZ && motion.dot(c.normal) >= 0.0 && motion.length_squared() > 0.0 {
+                c.normal = -motion.normalize();
+            }
             if slide && mode == CollisionMode::Continuous {
                 let (q, stuck) = response::slide(maps, c.point, pos[i], c.normal, friction);
                 pos[i] = q;
