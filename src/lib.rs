@@ -17,10 +17,10 @@ pub mod stress;
 
 pub use mesh::{Aabb, TriMesh};
 pub use params::{CollisionMode, SimParams};
+#[cfg(feature = "viewer")]
+pub mod app;
+pub mod bench;
+pub mod export;
 pub mod garment;
 #[cfg(feature = "viewer")]
 pub mod gpu;
-pub mod bench;
-#[cfg(feature = "viewer")]
-pub mod app;
-pub mod export;

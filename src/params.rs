@@ -154,8 +154,18 @@ impl SimParams {
         range("epsilon_m", self.epsilon_m, 0.0, 0.1)?;
         range("friction", self.friction, 0.0, 1.0)?;
         range("restitution", self.restitution, 0.0, 1.0)?;
-        range("stretch_stiffness_n_per_m", self.stretch_stiffness_n_per_m, 0.0, 1e5)?;
-        range("bend_stiffness_n_per_m", self.bend_stiffness_n_per_m, 0.0, 1e5)?;
+        range(
+            "stretch_stiffness_n_per_m",
+            self.stretch_stiffness_n_per_m,
+            0.0,
+            1e5,
+        )?;
+        range(
+            "bend_stiffness_n_per_m",
+            self.bend_stiffness_n_per_m,
+            0.0,
+            1e5,
+        )?;
         range("spring_damping_ratio", self.spring_damping_ratio, 0.0, 1.0)?;
         range("air_drag_per_s", self.air_drag_per_s, 0.0, 100.0)?;
         range("gravity_m_per_s2", self.gravity_m_per_s2, -100.0, 100.0)?;
@@ -164,7 +174,12 @@ impl SimParams {
         range("max_step_s", self.max_step_s, 1e-6, 0.1)?;
         range("step_safety", self.step_safety, 0.1, 0.95)?;
         range("particle_spacing_m", self.particle_spacing_m, 0.002, 0.1)?;
-        range("seam_stiffness_n_per_m", self.seam_stiffness_n_per_m, 0.0, 1e5)?;
+        range(
+            "seam_stiffness_n_per_m",
+            self.seam_stiffness_n_per_m,
+            0.0,
+            1e5,
+        )?;
         range("seam_max_force_n", self.seam_max_force_n, 0.0, 100.0)?;
         range("weld_distance_m", self.weld_distance_m, 0.0, 0.05)?;
         range("gravity_ease_s", self.gravity_ease_s, 0.0, 10.0)?;
@@ -174,7 +189,8 @@ impl SimParams {
     /// Copy with every field forced into its valid range (NaN becomes the default), for sliders.
     pub fn clamped(&self) -> SimParams {
         let d = SimParams::default();
-        let c = |v: f32, dv: f32, lo: f32, hi: f32| if v.is_finite() { v.clamp(lo, hi) } else { dv };
+        let c =
+            |v: f32, dv: f32, lo: f32, hi: f32| if v.is_finite() { v.clamp(lo, hi) } else { dv };
         SimParams {
             collision: self.collision,
             map_size: self.map_size.clamp(MAP_SIZE_RANGE.0, MAP_SIZE_RANGE.1),
@@ -182,8 +198,18 @@ impl SimParams {
             friction: c(self.friction, d.friction, 0.0, 1.0),
             restitution: c(self.restitution, d.restitution, 0.0, 1.0),
             slide: self.slide,
-            stretch_stiffness_n_per_m: c(self.stretch_stiffness_n_per_m, d.stretch_stiffness_n_per_m, 0.0, 1e5),
-            bend_stiffness_n_per_m: c(self.bend_stiffness_n_per_m, d.bend_stiffness_n_per_m, 0.0, 1e5),
+            stretch_stiffness_n_per_m: c(
+                self.stretch_stiffness_n_per_m,
+                d.stretch_stiffness_n_per_m,
+                0.0,
+                1e5,
+            ),
+            bend_stiffness_n_per_m: c(
+                self.bend_stiffness_n_per_m,
+                d.bend_stiffness_n_per_m,
+                0.0,
+                1e5,
+            ),
             spring_damping_ratio: c(self.spring_damping_ratio, d.spring_damping_ratio, 0.0, 1.0),
             air_drag_per_s: c(self.air_drag_per_s, d.air_drag_per_s, 0.0, 100.0),
             gravity_m_per_s2: c(self.gravity_m_per_s2, d.gravity_m_per_s2, -100.0, 100.0),
@@ -192,7 +218,12 @@ impl SimParams {
             max_step_s: c(self.max_step_s, d.max_step_s, 1e-6, 0.1),
             step_safety: c(self.step_safety, d.step_safety, 0.1, 0.95),
             particle_spacing_m: c(self.particle_spacing_m, d.particle_spacing_m, 0.002, 0.1),
-            seam_stiffness_n_per_m: c(self.seam_stiffness_n_per_m, d.seam_stiffness_n_per_m, 0.0, 1e5),
+            seam_stiffness_n_per_m: c(
+                self.seam_stiffness_n_per_m,
+                d.seam_stiffness_n_per_m,
+                0.0,
+                1e5,
+            ),
             seam_max_force_n: c(self.seam_max_force_n, d.seam_max_force_n, 0.0, 100.0),
             weld_distance_m: c(self.weld_distance_m, d.weld_distance_m, 0.0, 0.05),
             gravity_ease_s: c(self.gravity_ease_s, d.gravity_ease_s, 0.0, 10.0),
@@ -208,7 +239,11 @@ mod tests {
     fn defaults_are_valid_and_nan_is_rejected_then_clamped() {
         let p = SimParams::default();
         assert!(p.validate().is_ok());
-        let bad = SimParams { friction: f32::NAN, map_size: 3, ..p.clone() };
+        let bad = SimParams {
+            friction: f32::NAN,
+            map_size: 3,
+            ..p.clone()
+        };
         assert!(bad.validate().is_err());
         let fixed = bad.clamped();
         assert!(fixed.validate().is_ok());

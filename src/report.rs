@@ -120,7 +120,12 @@ impl Stats {
         let n = v.len() as f64;
         let mean = v.iter().sum::<f64>() / n;
         let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n;
-        Stats { mean, std: var.sqrt(), max: v.iter().cloned().fold(f64::MIN, f64::max), count: v.len() }
+        Stats {
+            mean,
+            std: var.sqrt(),
+            max: v.iter().cloned().fold(f64::MIN, f64::max),
+            count: v.len(),
+        }
     }
 }
 
@@ -136,7 +141,12 @@ pub struct Accuracy {
 }
 
 /// Measures `cloth` against `exact` (the body mesh).
-pub fn measure(exact: &ExactBody, body_box: &crate::mesh::Aabb, cloth: &Cloth, epsilon_m: f32) -> Accuracy {
+pub fn measure(
+    exact: &ExactBody,
+    body_box: &crate::mesh::Aabb,
+    cloth: &Cloth,
+    epsilon_m: f32,
+) -> Accuracy {
     let mut pen = 0;
     let mut max_pen = 0.0f64;
     let mut near = Vec::new();
@@ -155,7 +165,11 @@ pub fn measure(exact: &ExactBody, body_box: &crate::mesh::Aabb, cloth: &Cloth, e
             near.push(d * 1e3);
         }
     }
-    Accuracy { penetrating_particles: pen, max_penetration_mm: max_pen, contact_distance_mm: Stats::of(&near) }
+    Accuracy {
+        penetrating_particles: pen,
+        max_penetration_mm: max_pen,
+        contact_distance_mm: Stats::of(&near),
+    }
 }
 
 /// The whole `drape --report` JSON.

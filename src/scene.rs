@@ -25,12 +25,14 @@ impl std::str::FromStr for GarmentSpec {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         if s == "sheet" {
-            return Ok(GarmentSpec::Sheet { particles: DEFAULT_SHEET_PARTICLES });
+            return Ok(GarmentSpec::Sheet {
+                particles: DEFAULT_SHEET_PARTICLES,
+            });
         }
         if let Some(n) = s.strip_prefix("sheet:") {
-            let particles: usize = n
-                .parse()
-                .map_err(|_| format!("'{s}': expected sheet:N with N a whole number of particles"))?;
+            let particles: usize = n.parse().map_err(|_| {
+                format!("'{s}': expected sheet:N with N a whole number of particles")
+            })?;
             if !(4..=4_000_000).contains(&particles) {
                 return Err(format!("'{s}': a sheet needs 4 to 4,000,000 particles"));
             }
@@ -71,7 +73,10 @@ pub fn default_garment_path() -> PathBuf {
 }
 
 /// Loads an avatar (glTF/GLB/OBJ) as a body mesh; `units` applies to OBJ.
-pub fn load_avatar(path: &Path, units: crate::mesh::import::Units) -> anyhow::Result<crate::mesh::import::LoadedMesh> {
+pub fn load_avatar(
+    path: &Path,
+    units: crate::mesh::import::Units,
+) -> anyhow::Result<crate::mesh::import::LoadedMesh> {
     Ok(crate::mesh::import::load_mesh(path, units)?)
 }
 
@@ -96,22 +101,41 @@ pub struct Scene {
 
 impl Scene {
     /// Loads the avatar at `avatar` (`units` for OBJ) and builds the garment on it.
-    pub fn load(avatar: &Path, units: &str, garment: &GarmentSpec, params: &SimParams) -> anyhow::Result<Scene> {
-        let units: crate::mesh::import::Units = units.parse().map_err(|e| anyhow::anyhow!("--units: {e}"))?;
+    pub fn load(
+        avatar: &Path,
+        units: &str,
+        garment: &GarmentSpec,
+        params: &SimParams,
+    ) -> anyhow::Result<Scene> {
+        let units: crate::mesh::import::Units =
+            units.parse().map_err(|e| anyhow::anyhow!("--units: {e}"))?;
         let loaded = load_avatar(avatar, units)?;
         for w in &loaded.warnings {
             eprintln!("tryon: warning: {w}");
         }
         let body = loaded.mesh;
         let (cloth, weld) = build_cloth(garment, &body, params)?;
-        Ok(Scene { body, avatar_label: avatar.display().to_string(), cloth, garment_label: garment.to_string(), weld })
+        Ok(Scene {
+            body,
+            avatar_label: avatar.display().to_string(),
+            cloth,
+            garment_label: garment.to_string(),
+            weld,
+        })
     }
 }
 
 /// Builds the cloth for `garment` around `body`.
-pub fn build_cloth(garment: &GarmentSpec, body: &TriMesh, params: &SimParams) -> anyhow::Result<(Cloth, Option<crate::sim::WeldFn>)> {
+pub fn build_cloth(
+    garment: &GarmentSpec,
+    body: &TriMesh,
+    params: &SimParams,
+) -> anyhow::Result<(Cloth, Option<crate::sim::WeldFn>)> {
     match garment {
-        GarmentSpec::Sheet { particles } => Ok((crate::cloth::sheet::sheet_cloth(&body.aabb(), *particles, params), None)),
+        GarmentSpec::Sheet { particles } => Ok((
+            crate::cloth::sheet::sheet_cloth(&body.aabb(), *particles, params),
+            None,
+        )),
         GarmentSpec::Pattern(path) => {
             let g = crate::garment::load_garment_on(path, body, params)?;
             let mut cloth = crate::garment::sew::garment_to_cloth(&g, params);

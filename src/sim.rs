@@ -118,7 +118,10 @@ impl Simulation {
     }
 
     fn replan(&mut self) {
-        if self.plan_dirty || self.plan.stretch_c.len() != self.cloth.stretch.len() || self.plan.bend_c.len() != self.cloth.bend.len() {
+        if self.plan_dirty
+            || self.plan.stretch_c.len() != self.cloth.stretch.len()
+            || self.plan.bend_c.len() != self.cloth.bend.len()
+        {
             self.plan = step::stable_step(&self.cloth, &self.params);
             self.plan_dirty = false;
         }
@@ -136,20 +139,31 @@ impl Simulation {
     pub fn step_frame(&mut self) -> FrameStats {
         self.replan();
         let p = &self.params;
-        let mut fs = FrameStats { substeps: self.plan.substeps, dt_s: self.plan.dt_s, ..Default::default() };
+        let mut fs = FrameStats {
+            substeps: self.plan.substeps,
+            dt_s: self.plan.dt_s,
+            ..Default::default()
+        };
         self.cloth.in_contact.iter_mut().for_each(|c| *c = false);
         if !self.cloth.pin_until_s.is_empty() {
             self.cloth.release_pins(self.time_s);
         }
         let mut t = self.time_s;
         for _ in 0..self.plan.substeps {
-            let ease = if p.gravity_ease_s > 0.0 { (t / p.gravity_ease_s as f64).min(1.0) as f32 } else { 1.0 };
+            let ease = if p.gravity_ease_s > 0.0 {
+                (t / p.gravity_ease_s as f64).min(1.0) as f32
+            } else {
+                1.0
+            };
             let t0 = Instant::now();
             step::accumulate_forces(&mut self.cloth, p, &self.plan, ease);
             step::integrate(&mut self.cloth, self.plan.dt_s);
             let t1 = Instant::now();
             let c = &mut self.cloth;
-            let CollisionStats { contacts, degenerate } = collide_particles(
+            let CollisionStats {
+                contacts,
+                degenerate,
+            } = collide_particles(
                 &self.maps,
                 p.collision,
                 p.friction,

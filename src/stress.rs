@@ -93,18 +93,163 @@ pub fn run_suite(quick: bool, mut progress: impl FnMut(&str)) -> StressReport {
     let d = SimParams::default();
     let (n, f) = if quick { (400, 60) } else { (2500, 240) };
     let cases = vec![
-        Case { name: "defaults", params: d.clone(), particles: n, frames: f, v0: Vec3::ZERO, max_growth: 0.02, no_penetration: true, allowance_px: 0.0 },
-        Case { name: "discrete_defaults", params: SimParams { collision: CollisionMode::Discrete, ..d.clone() }, particles: n, frames: f, v0: Vec3::ZERO, max_growth: 0.02, no_penetration: true, allowance_px: 0.0 },
-        Case { name: "stiffest_springs", params: SimParams { stretch_stiffness_n_per_m: 1e5, bend_stiffness_n_per_m: 1e5, ..d.clone() }, particles: n / 4, frames: f / 4, v0: Vec3::ZERO, max_growth: 0.02, no_penetration: true, allowance_px: 0.0 },
-        Case { name: "no_damping", params: SimParams { spring_damping_ratio: 0.0, air_drag_per_s: 0.0, friction: 0.0, ..d.clone() }, particles: n, frames: f, v0: Vec3::ZERO, max_growth: 0.05, no_penetration: true, allowance_px: 0.0 },
-        Case { name: "largest_frame_step", params: SimParams { frame_dt_s: 0.1, max_step_s: 0.1, ..d.clone() }, particles: n, frames: f / 4, v0: Vec3::ZERO, max_growth: 0.02, no_penetration: true, allowance_px: 0.0 },
-        Case { name: "fast_impact_20m_per_s", params: d.clone(), particles: n, frames: f / 2, v0: Vec3::new(0.0, -20.0, 0.0), max_growth: 0.0, no_penetration: true, allowance_px: 0.0 },
-        Case { name: "full_restitution_no_friction", params: SimParams { restitution: 1.0, friction: 0.0, ..d.clone() }, particles: n, frames: f, v0: Vec3::ZERO, max_growth: 0.05, no_penetration: true, allowance_px: 0.0 },
-        Case { name: "epsilon_zero", params: SimParams { epsilon_m: 0.0, ..d.clone() }, particles: n, frames: f, v0: Vec3::ZERO, max_growth: 0.02, no_penetration: true, allowance_px: 1.0 },
-        Case { name: "epsilon_largest", params: SimParams { epsilon_m: 0.1, ..d.clone() }, particles: n, frames: f, v0: Vec3::ZERO, max_growth: 0.02, no_penetration: true, allowance_px: 0.0 },
-        Case { name: "map_size_16_bounded", params: SimParams { map_size: 16, ..d.clone() }, particles: n, frames: f, v0: Vec3::ZERO, max_growth: 1.0, no_penetration: false, allowance_px: 0.0 },
-        Case { name: "map_size_4096", params: SimParams { map_size: 4096, ..d.clone() }, particles: n, frames: f / 2, v0: Vec3::ZERO, max_growth: 0.02, no_penetration: true, allowance_px: 0.0 },
-        Case { name: "nan_parameters_are_clamped", params: SimParams { friction: f32::NAN, stretch_stiffness_n_per_m: f32::INFINITY, epsilon_m: -1.0, ..d.clone() }, particles: n, frames: f / 4, v0: Vec3::ZERO, max_growth: 0.02, no_penetration: true, allowance_px: 0.0 },
+        Case {
+            name: "defaults",
+            params: d.clone(),
+            particles: n,
+            frames: f,
+            v0: Vec3::ZERO,
+            max_growth: 0.02,
+            no_penetration: true,
+            allowance_px: 0.0,
+        },
+        Case {
+            name: "discrete_defaults",
+            params: SimParams {
+                collision: CollisionMode::Discrete,
+                ..d.clone()
+            },
+            particles: n,
+            frames: f,
+            v0: Vec3::ZERO,
+            max_growth: 0.02,
+            no_penetration: true,
+            allowance_px: 0.0,
+        },
+        Case {
+            name: "stiffest_springs",
+            params: SimParams {
+                stretch_stiffness_n_per_m: 1e5,
+                bend_stiffness_n_per_m: 1e5,
+                ..d.clone()
+            },
+            particles: n / 4,
+            frames: f / 4,
+            v0: Vec3::ZERO,
+            max_growth: 0.02,
+            no_penetration: true,
+            allowance_px: 0.0,
+        },
+        Case {
+            name: "no_damping",
+            params: SimParams {
+                spring_damping_ratio: 0.0,
+                air_drag_per_s: 0.0,
+                friction: 0.0,
+                ..d.clone()
+            },
+            particles: n,
+            frames: f,
+            v0: Vec3::ZERO,
+            max_growth: 0.05,
+            no_penetration: true,
+            allowance_px: 0.0,
+        },
+        Case {
+            name: "largest_frame_step",
+            params: SimParams {
+                frame_dt_s: 0.1,
+                max_step_s: 0.1,
+                ..d.clone()
+            },
+            particles: n,
+            frames: f / 4,
+            v0: Vec3::ZERO,
+            max_growth: 0.02,
+            no_penetration: true,
+            allowance_px: 0.0,
+        },
+        Case {
+            name: "fast_impact_20m_per_s",
+            params: d.clone(),
+            particles: n,
+            frames: f / 2,
+            v0: Vec3::new(0.0, -20.0, 0.0),
+            max_growth: 0.0,
+            no_penetration: true,
+            allowance_px: 0.0,
+        },
+        Case {
+            name: "full_restitution_no_friction",
+            params: SimParams {
+                restitution: 1.0,
+                friction: 0.0,
+                ..d.clone()
+            },
+            particles: n,
+            frames: f,
+            v0: Vec3::ZERO,
+            max_growth: 0.05,
+            no_penetration: true,
+            allowance_px: 0.0,
+        },
+        Case {
+            name: "epsilon_zero",
+            params: SimParams {
+                epsilon_m: 0.0,
+                ..d.clone()
+            },
+            particles: n,
+            frames: f,
+            v0: Vec3::ZERO,
+            max_growth: 0.02,
+            no_penetration: true,
+            allowance_px: 1.0,
+        },
+        Case {
+            name: "epsilon_largest",
+            params: SimParams {
+                epsilon_m: 0.1,
+                ..d.clone()
+            },
+            particles: n,
+            frames: f,
+            v0: Vec3::ZERO,
+            max_growth: 0.02,
+            no_penetration: true,
+            allowance_px: 0.0,
+        },
+        Case {
+            name: "map_size_16_bounded",
+            params: SimParams {
+                map_size: 16,
+                ..d.clone()
+            },
+            particles: n,
+            frames: f,
+            v0: Vec3::ZERO,
+            max_growth: 1.0,
+            no_penetration: false,
+            allowance_px: 0.0,
+        },
+        Case {
+            name: "map_size_4096",
+            params: SimParams {
+                map_size: 4096,
+                ..d.clone()
+            },
+            particles: n,
+            frames: f / 2,
+            v0: Vec3::ZERO,
+            max_growth: 0.02,
+            no_penetration: true,
+            allowance_px: 0.0,
+        },
+        Case {
+            name: "nan_parameters_are_clamped",
+            params: SimParams {
+                friction: f32::NAN,
+                stretch_stiffness_n_per_m: f32::INFINITY,
+                epsilon_m: -1.0,
+                ..d.clone()
+            },
+            particles: n,
+            frames: f / 4,
+            v0: Vec3::ZERO,
+            max_growth: 0.02,
+            no_penetration: true,
+            allowance_px: 0.0,
+        },
     ];
     let body = uv_sphere(Vec3::new(0.0, 1.0, 0.0), 0.3, 96, 192);
     let exact = ExactBody::new(&body);
@@ -115,10 +260,20 @@ pub fn run_suite(quick: bool, mut progress: impl FnMut(&str)) -> StressReport {
         results.push(run_case(&case, &body, &exact, &bbox));
     }
     let passed = results.iter().filter(|r| r.passed).count();
-    StressReport { cases: results.len(), passed, failed: results.len() - passed, results }
+    StressReport {
+        cases: results.len(),
+        passed,
+        failed: results.len() - passed,
+        results,
+    }
 }
 
-fn run_case(case: &Case, body: &crate::mesh::TriMesh, exact: &ExactBody, bbox: &crate::mesh::Aabb) -> CaseResult {
+fn run_case(
+    case: &Case,
+    body: &crate::mesh::TriMesh,
+    exact: &ExactBody,
+    bbox: &crate::mesh::Aabb,
+) -> CaseResult {
     let p = case.params.clamped();
     let mut notes = Vec::new();
     if case.params.validate().is_err() {
@@ -127,7 +282,12 @@ fn run_case(case: &Case, body: &crate::mesh::TriMesh, exact: &ExactBody, bbox: &
     let maps = match bake_cpu(body, p.epsilon_m, p.map_size) {
         Ok(m) => m,
         Err(e) => {
-            return CaseResult { name: case.name.into(), passed: false, worst: Worst::default(), note: format!("bake failed: {e}") };
+            return CaseResult {
+                name: case.name.into(),
+                passed: false,
+                worst: Worst::default(),
+                note: format!("bake failed: {e}"),
+            };
         }
     };
     let pixel_mm = maps.frame.pixel_m(maps.size) as f64 * 1e3;
@@ -137,7 +297,10 @@ fn run_case(case: &Case, body: &crate::mesh::TriMesh, exact: &ExactBody, bbox: &
     let mass: f64 = sim.cloth.mass.iter().map(|m| *m as f64).sum();
     let scale = mass * (p.gravity_m_per_s2.abs().max(1.0) as f64) * 0.3;
     let e0 = energy(&sim.cloth, &p);
-    let mut worst = Worst { substeps: sim.plan().substeps, ..Default::default() };
+    let mut worst = Worst {
+        substeps: sim.plan().substeps,
+        ..Default::default()
+    };
     let mut ok = true;
     for frame in 0..case.frames {
         sim.step_frame();
@@ -147,12 +310,18 @@ fn run_case(case: &Case, body: &crate::mesh::TriMesh, exact: &ExactBody, bbox: &
             break;
         }
         worst.max_speed_m_per_s = worst.max_speed_m_per_s.max(sim.cloth.max_speed() as f64);
-        worst.energy_growth = worst.energy_growth.max((energy(&sim.cloth, &p) - e0) / scale);
+        worst.energy_growth = worst
+            .energy_growth
+            .max((energy(&sim.cloth, &p) - e0) / scale);
         if frame % 10 == 9 || frame + 1 == case.frames {
             let acc = measure(exact, bbox, &sim.cloth, p.epsilon_m);
             worst.max_penetration_mm = worst.max_penetration_mm.max(acc.max_penetration_mm);
             let allowed_mm = case.allowance_px * pixel_mm;
-            if case.no_penetration && frame + 1 == case.frames && acc.penetrating_particles > 0 && acc.max_penetration_mm > allowed_mm {
+            if case.no_penetration
+                && frame + 1 == case.frames
+                && acc.penetrating_particles > 0
+                && acc.max_penetration_mm > allowed_mm
+            {
                 notes.push(format!(
                     "{} particles inside the body at the end, deepest {:.2} mm (allowed {:.2} mm)",
                     acc.penetrating_particles, acc.max_penetration_mm, allowed_mm
@@ -164,11 +333,24 @@ fn run_case(case: &Case, body: &crate::mesh::TriMesh, exact: &ExactBody, bbox: &
     // a fast impact adds its initial kinetic energy on purpose: judge growth above that
     let allowed = case.max_growth + 0.5 * mass * case.v0.length_squared() as f64 / scale;
     if worst.energy_growth > allowed {
-        notes.push(format!("energy grew by {:.3} (allowed {:.3})", worst.energy_growth, allowed));
+        notes.push(format!(
+            "energy grew by {:.3} (allowed {:.3})",
+            worst.energy_growth, allowed
+        ));
         ok = false;
     }
     if notes.is_empty() || ok {
-        notes.push(format!("{} frames, {} particles, {} steps/frame", case.frames, sim.cloth.len(), worst.substeps));
+        notes.push(format!(
+            "{} frames, {} particles, {} steps/frame",
+            case.frames,
+            sim.cloth.len(),
+            worst.substeps
+        ));
     }
-    CaseResult { name: case.name.into(), passed: ok, worst, note: notes.join("; ") }
+    CaseResult {
+        name: case.name.into(),
+        passed: ok,
+        worst,
+        note: notes.join("; "),
+    }
 }

@@ -31,7 +31,10 @@ fn fails_with(args: &[&str], needle: &str) {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "{args:?} should fail; stderr: {err}");
     assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
-    assert!(err.contains(needle), "{args:?}: stderr should mention '{needle}': {err}");
+    assert!(
+        err.contains(needle),
+        "{args:?}: stderr should mention '{needle}': {err}"
+    );
 }
 
 #[test]
@@ -42,19 +45,52 @@ fn drape_report_has_the_contract_keys_and_no_penetration() {
     let out = tryon()
         .args(["drape", "--avatar"])
         .arg(&body)
-        .args(["--garment", "sheet:400", "--frames", "40", "--map-size", "256", "--report"])
+        .args([
+            "--garment",
+            "sheet:400",
+            "--frames",
+            "40",
+            "--map-size",
+            "256",
+            "--report",
+        ])
         .arg(&report)
         .output()
         .expect("run tryon");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("json");
-    for k in ["avatar", "garment", "params", "frames", "timing_ms", "penetrating_particles", "max_penetration_mm", "contact_distance_mm", "max_seam_gap_mm", "nan", "diverged"] {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("json");
+    for k in [
+        "avatar",
+        "garment",
+        "params",
+        "frames",
+        "timing_ms",
+        "penetrating_particles",
+        "max_penetration_mm",
+        "contact_distance_mm",
+        "max_seam_gap_mm",
+        "nan",
+        "diverged",
+    ] {
         assert!(r.get(k).is_some(), "missing key {k}");
     }
     for k in ["bake", "collision_per_step", "cloth_per_step", "wall"] {
         assert!(r["timing_ms"].get(k).is_some(), "missing timing_ms.{k}");
     }
-    for k in ["collision", "map_size", "epsilon_m", "friction", "restitution", "dt_s", "substeps"] {
+    for k in [
+        "collision",
+        "map_size",
+        "epsilon_m",
+        "friction",
+        "restitution",
+        "dt_s",
+        "substeps",
+    ] {
         assert!(r["params"].get(k).is_some(), "missing params.{k}");
     }
     assert_eq!(r["frames"], 40);
@@ -67,9 +103,24 @@ fn drape_report_has_the_contract_keys_and_no_penetration() {
 fn bake_writes_four_maps() {
     let d = tmp("bake");
     let body = box_obj(&d);
-    let out = tryon().args(["bake", "--avatar"]).arg(&body).args(["--map-size", "64", "--out"]).arg(d.join("maps")).output().expect("run");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    for f in ["front_depth.png", "back_depth.png", "front_normal.png", "back_normal.png"] {
+    let out = tryon()
+        .args(["bake", "--avatar"])
+        .arg(&body)
+        .args(["--map-size", "64", "--out"])
+        .arg(d.join("maps"))
+        .output()
+        .expect("run");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in [
+        "front_depth.png",
+        "back_depth.png",
+        "front_normal.png",
+        "back_normal.png",
+    ] {
         let img = image::open(d.join("maps").join(f)).expect(f);
         assert_eq!((img.width(), img.height()), (64, 64));
     }
@@ -81,18 +132,75 @@ fn bad_input_gives_clear_errors() {
     let body = box_obj(&d);
     let body = body.to_str().expect("utf8 path");
     fails_with(&["drape", "--avatar", "/nonexistent/body.glb"], "body.glb");
-    fails_with(&["drape", "--avatar", body, "--garment", "sheet:400", "--friction", "NaN"], "friction");
-    fails_with(&["drape", "--avatar", body, "--garment", "sheet:400", "--map-size", "3"], "map_size");
-    fails_with(&["drape", "--avatar", body, "--garment", "sheet:400", "--epsilon", "-1"], "epsilon");
-    fails_with(&["drape", "--avatar", body, "--garment", "sheet:lots"], "sheet:N");
+    fails_with(
+        &[
+            "drape",
+            "--avatar",
+            body,
+            "--garment",
+            "sheet:400",
+            "--friction",
+            "NaN",
+        ],
+        "friction",
+    );
+    fails_with(
+        &[
+            "drape",
+            "--avatar",
+            body,
+            "--garment",
+            "sheet:400",
+            "--map-size",
+            "3",
+        ],
+        "map_size",
+    );
+    fails_with(
+        &[
+            "drape",
+            "--avatar",
+            body,
+            "--garment",
+            "sheet:400",
+            "--epsilon",
+            "-1",
+        ],
+        "epsilon",
+    );
+    fails_with(
+        &["drape", "--avatar", body, "--garment", "sheet:lots"],
+        "sheet:N",
+    );
     let bad_json = d.join("broken.json");
     std::fs::write(&bad_json, "{\"pattern\": {\"panels\": ").expect("write");
-    fails_with(&["inspect", bad_json.to_str().expect("utf8")], "broken.json");
-    fails_with(&["drape", "--avatar", body, "--garment", bad_json.to_str().expect("utf8")], "broken.json");
+    fails_with(
+        &["inspect", bad_json.to_str().expect("utf8")],
+        "broken.json",
+    );
+    fails_with(
+        &[
+            "drape",
+            "--avatar",
+            body,
+            "--garment",
+            bad_json.to_str().expect("utf8"),
+        ],
+        "broken.json",
+    );
     let bad_obj = d.join("bad.obj");
     std::fs::write(&bad_obj, "v 0 0 0\nv 1 0 0\nf 1 2 9\n").expect("write");
     fails_with(&["inspect", bad_obj.to_str().expect("utf8")], "bad.obj");
     let params = d.join("params.json");
     std::fs::write(&params, "{\"friction\": \"lots\"}").expect("write");
-    fails_with(&["drape", "--avatar", body, "--params", params.to_str().expect("utf8")], "params.json");
+    fails_with(
+        &[
+            "drape",
+            "--avatar",
+            body,
+            "--params",
+            params.to_str().expect("utf8"),
+        ],
+        "params.json",
+    );
 }

@@ -129,6 +129,7 @@ fn export_rejects_bad_input_without_panicking() {
 }
 
 /// A rendered half has many distinct colours; an empty (cleared) one has a few.
+#[cfg(feature = "viewer")]
 fn has_content(img: &image::RgbaImage, x0: u32, x1: u32) -> bool {
     let mut distinct = std::collections::HashSet::new();
     for y in (0..img.height()).step_by(7) {
@@ -140,6 +141,7 @@ fn has_content(img: &image::RgbaImage, x0: u32, x1: u32) -> bool {
     distinct.len() > 12
 }
 
+#[cfg(feature = "viewer")]
 #[test]
 fn compare_writes_two_halves_a_zoom_and_json() {
     if tryon::gpu::test_gpu().is_none() {

@@ -143,12 +143,18 @@ mod tests {
             .map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32) - 0.5)
             .collect();
         let t = vec![
-            [0, 2, 1], [1, 2, 3], // -z
-            [4, 5, 6], [5, 7, 6], // +z
-            [0, 1, 4], [1, 5, 4], // -y
-            [2, 6, 3], [3, 6, 7], // +y
-            [0, 4, 2], [2, 4, 6], // -x
-            [1, 3, 5], [3, 7, 5], // +x
+            [0, 2, 1],
+            [1, 2, 3], // -z
+            [4, 5, 6],
+            [5, 7, 6], // +z
+            [0, 1, 4],
+            [1, 5, 4], // -y
+            [2, 6, 3],
+            [3, 6, 7], // +y
+            [0, 4, 2],
+            [2, 4, 6], // -x
+            [1, 3, 5],
+            [3, 7, 5], // +x
         ];
         // flat faces: keep per-face normals by not welding (corners shared, so use the
         // geometric normal of the face the pixel hits via a fresh mesh per face is overkill;
@@ -162,7 +168,10 @@ mod tests {
         let maps = bake_cpu(&m, 0.0, 64).expect("bake");
         // window side = 1 (+ 2e-5 pad), cube covers nearly the whole window
         let centre = maps.depth_at(Side::Front, 32, 32);
-        assert!(centre < 1e-3, "front face is at the near plane, got {centre}");
+        assert!(
+            centre < 1e-3,
+            "front face is at the near plane, got {centre}"
+        );
         assert!(maps.depth_at(Side::Back, 32, 32) < 1e-3);
         assert!(maps.coverage(Side::Front) > 0.99);
         // every pixel centre is inside the window-filling square exactly once; tiles meet
@@ -174,6 +183,9 @@ mod tests {
     fn rejects_bad_sizes_and_epsilon() {
         let m = cube();
         assert_eq!(bake_cpu(&m, 0.0, 8), Err(BakeError::MapSize(8)));
-        assert!(matches!(bake_cpu(&m, f32::NAN, 64), Err(BakeError::Epsilon(_))));
+        assert!(matches!(
+            bake_cpu(&m, f32::NAN, 64),
+            Err(BakeError::Epsilon(_))
+        ));
     }
 }

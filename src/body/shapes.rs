@@ -27,13 +27,22 @@ pub fn uv_sphere(center: Vec3, radius_m: f32, rings: u32, segments: u32) -> TriM
     }
     for r in 1..rings - 1 {
         for s in 0..segments {
-            let (a, b, c, d) = (ring(r, s), ring(r, s + 1), ring(r + 1, s), ring(r + 1, s + 1));
+            let (a, b, c, d) = (
+                ring(r, s),
+                ring(r, s + 1),
+                ring(r + 1, s),
+                ring(r + 1, s + 1),
+            );
             tris.push([a, c, b]);
             tris.push([b, c, d]);
         }
     }
     let normals = pos.iter().map(|p| (*p - center).normalize()).collect();
-    TriMesh { positions: pos, normals, triangles: tris }
+    TriMesh {
+        positions: pos,
+        normals,
+        triangles: tris,
+    }
 }
 
 #[cfg(test)]

@@ -19,16 +19,27 @@ pub struct BakeArgs {
 /// Runs `tryon bake`.
 pub fn run(a: BakeArgs) -> anyhow::Result<()> {
     let params = a.scene.sim_params()?;
-    let units = a.scene.units.parse().map_err(|e| anyhow::anyhow!("--units: {e}"))?;
+    let units = a
+        .scene
+        .units
+        .parse()
+        .map_err(|e| anyhow::anyhow!("--units: {e}"))?;
     let body = tryon::scene::load_avatar(&a.scene.avatar_path(), units)?.mesh;
     let t = Instant::now();
     let maps = tryon::bake::bake_cpu(&body, params.epsilon_m, params.map_size)?;
     let ms = t.elapsed().as_secs_f64() * 1e3;
-    std::fs::create_dir_all(&a.out).map_err(|e| anyhow::anyhow!("cannot create {}: {e}", a.out.display()))?;
+    std::fs::create_dir_all(&a.out)
+        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", a.out.display()))?;
     for side in [Side::Front, Side::Back] {
         let name = if side == Side::Front { "front" } else { "back" };
-        save(&depth_image(&maps, side), &a.out.join(format!("{name}_depth.png")))?;
-        save(&normal_image(&maps, side), &a.out.join(format!("{name}_normal.png")))?;
+        save(
+            &depth_image(&maps, side),
+            &a.out.join(format!("{name}_depth.png")),
+        )?;
+        save(
+            &normal_image(&maps, side),
+            &a.out.join(format!("{name}_normal.png")),
+        )?;
     }
     eprintln!(
         "tryon: baked {}x{} maps in {ms:.1} ms (CPU reference baker), front coverage {:.1}%, into {}",
@@ -38,7 +49,8 @@ pub fn run(a: BakeArgs) -> anyhow::Result<()> {
 }
 
 fn save(img: &image::RgbImage, path: &Path) -> anyhow::Result<()> {
-    img.save(path).map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))
+    img.save(path)
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))
 }
 
 /// Depth map as an image (top row = top of the body): near = bright, far/empty = black.
@@ -51,7 +63,11 @@ pub fn depth_image(maps: &BodyMaps, side: Side) -> image::RgbImage {
         } else {
             let v = 1.0 - d.clamp(0.0, 1.0);
             // a warm colour ramp keeps depth steps visible
-            image::Rgb([(255.0 * v.sqrt()) as u8, (255.0 * v) as u8, (255.0 * v * v) as u8])
+            image::Rgb([
+                (255.0 * v.sqrt()) as u8,
+                (255.0 * v) as u8,
+                (255.0 * v * v) as u8,
+            ])
         }
     })
 }
@@ -65,6 +81,10 @@ pub fn normal_image(maps: &BodyMaps, side: Side) -> image::RgbImage {
             return image::Rgb([0, 0, 0]);
         }
         let v = decode_normal(maps.side(side).normal[i]) * 0.5 + 0.5;
-        image::Rgb([(255.0 * v.x) as u8, (255.0 * v.y) as u8, (255.0 * v.z) as u8])
+        image::Rgb([
+            (255.0 * v.x) as u8,
+            (255.0 * v.y) as u8,
+            (255.0 * v.z) as u8,
+        ])
     })
 }

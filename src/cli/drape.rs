@@ -37,7 +37,12 @@ pub struct DrapeArgs {
 pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
     let wall = Instant::now();
     let params = a.scene.sim_params()?;
-    let scene = Scene::load(&a.scene.avatar_path(), &a.scene.units, &a.scene.garment_spec()?, &params)?;
+    let scene = Scene::load(
+        &a.scene.avatar_path(),
+        &a.scene.units,
+        &a.scene.garment_spec()?,
+        &params,
+    )?;
     let t = Instant::now();
     let maps = tryon::bake::bake_cpu(&scene.body, params.epsilon_m, params.map_size)?;
     let bake_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -49,7 +54,10 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
     let limit = body_box.padded(body_box.size().max_element().max(0.1) * 3.0);
     for f in 0..a.frames {
         last = sim.step_frame();
-        if sim.cloth.has_nan() || sim.cloth.pos.iter().any(|p| !limit.contains(*p)) || sim.cloth.max_speed() > DIVERGED_SPEED_M_PER_S {
+        if sim.cloth.has_nan()
+            || sim.cloth.pos.iter().any(|p| !limit.contains(*p))
+            || sim.cloth.max_speed() > DIVERGED_SPEED_M_PER_S
+        {
             diverged = true;
             eprintln!("tryon: warning: the cloth diverged at frame {f}; stopping");
             break;
@@ -112,7 +120,8 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
     let json = serde_json::to_string_pretty(&r)?;
     match &a.report {
         Some(path) => {
-            std::fs::write(path, &json).map_err(|e| anyhow::anyhow!("cannot write report {}: {e}", path.display()))?;
+            std::fs::write(path, &json)
+                .map_err(|e| anyhow::anyhow!("cannot write report {}: {e}", path.display()))?;
             eprintln!(
                 "tryon: {} frames, {} particles, penetrating {}, contact distance std {:.3} mm, collision {:.3} ms/step, cloth {:.3} ms/step; report in {}",
                 r.frames, r.garment.particles, r.penetrating_particles, r.contact_distance_mm.std,
@@ -135,10 +144,27 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
 }
 
 #[cfg(feature = "viewer")]
-fn screenshot(body: &tryon::mesh::TriMesh, sim: &Simulation, path: &std::path::Path) -> anyhow::Result<()> {
+fn screenshot(
+    body: &tryon::mesh::TriMesh,
+    sim: &Simulation,
+    path: &std::path::Path,
+) -> anyhow::Result<()> {
     use tryon::gpu::render::{screenshot_scene, ClothDraw, RenderOptions, Scene as DrawScene};
-    let cloth = ClothDraw { positions: &sim.cloth.pos, triangles: &sim.cloth.triangles, colliding: &sim.cloth.in_contact };
-    screenshot_scene(&DrawScene { avatar: Some(body), cloth: Some(cloth), options: RenderOptions::default() }, 1280, 960, path)?;
+    let cloth = ClothDraw {
+        positions: &sim.cloth.pos,
+        triangles: &sim.cloth.triangles,
+        colliding: &sim.cloth.in_contact,
+    };
+    screenshot_scene(
+        &DrawScene {
+            avatar: Some(body),
+            cloth: Some(cloth),
+            options: RenderOptions::default(),
+        },
+        1280,
+        960,
+        path,
+    )?;
     eprintln!("tryon: screenshot written to {}", path.display());
     Ok(())
 }

@@ -14,11 +14,18 @@ pub struct InspectArgs {
 
 /// Runs `tryon inspect`.
 pub fn run(a: InspectArgs) -> anyhow::Result<()> {
-    let is_json = a.path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    let is_json = a
+        .path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"));
     let facts = if is_json {
         tryon::garment::inspect_pattern_json(&a.path)?
     } else {
-        let units = a.units.parse().map_err(|e| anyhow::anyhow!("--units: {e}"))?;
+        let units = a
+            .units
+            .parse()
+            .map_err(|e| anyhow::anyhow!("--units: {e}"))?;
         tryon::mesh::import::inspect_avatar_json(&a.path, units)?
     };
     super::print_stdout(&serde_json::to_string_pretty(&facts)?)?;

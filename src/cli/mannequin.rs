@@ -44,7 +44,8 @@ pub fn run(a: MannequinArgs) -> anyhow::Result<()> {
         inseam_m: a.inseam.unwrap_or(d.inseam_m),
         arm_length_m: a.arm_length.unwrap_or(d.arm_length_m),
     };
-    let mesh = make_mannequin_glb(&m, &a.out).map_err(|e| anyhow::anyhow!("{}: {e}", a.out.display()))?;
+    let mesh =
+        make_mannequin_glb(&m, &a.out).map_err(|e| anyhow::anyhow!("{}: {e}", a.out.display()))?;
     let g = tryon::body::measure::body_girths(&mesh);
     eprintln!(
         "tryon: wrote {} ({} vertices, {} triangles); measured {:?}",

@@ -1,9 +1,9 @@
 //! Command-line parsing and dispatch (the contract in `spec/cli.md`).
 
 mod bake;
+mod bench;
 #[cfg(feature = "viewer")]
 mod compare;
-mod bench;
 mod drape;
 mod inspect;
 mod mannequin;
@@ -85,7 +85,11 @@ fn view(a: ViewArgs) -> anyhow::Result<()> {
         Some(g) => Some(g.parse().map_err(|e: String| anyhow::anyhow!(e))?),
         None => None,
     };
-    tryon::app::run(tryon::app::AppOptions { avatar: a.avatar, garment, ..Default::default() })
+    tryon::app::run(tryon::app::AppOptions {
+        avatar: a.avatar,
+        garment,
+        ..Default::default()
+    })
 }
 
 #[cfg(not(feature = "viewer"))]

@@ -44,8 +44,9 @@ impl SceneArgs {
     pub fn sim_params(&self) -> anyhow::Result<SimParams> {
         let mut p = match &self.params {
             Some(path) => {
-                let text = std::fs::read_to_string(path)
-                    .map_err(|e| anyhow::anyhow!("cannot read parameters file {}: {e}", path.display()))?;
+                let text = std::fs::read_to_string(path).map_err(|e| {
+                    anyhow::anyhow!("cannot read parameters file {}: {e}", path.display())
+                })?;
                 serde_json::from_str(&text)
                     .map_err(|e| anyhow::anyhow!("parameters file {}: {e}", path.display()))?
             }
@@ -83,6 +84,8 @@ impl SceneArgs {
 
     /// The avatar file.
     pub fn avatar_path(&self) -> PathBuf {
-        self.avatar.clone().unwrap_or_else(tryon::scene::default_avatar_path)
+        self.avatar
+            .clone()
+            .unwrap_or_else(tryon::scene::default_avatar_path)
     }
 }

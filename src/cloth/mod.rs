@@ -50,7 +50,11 @@ pub struct Cloth {
 impl Cloth {
     /// Builds cloth from a triangle mesh at rest: rest lengths are the current distances,
     /// masses come from `density_kg_per_m2` (one third of each triangle's mass per corner).
-    pub fn from_mesh(positions: Vec<Vec3>, triangles: Vec<[u32; 3]>, density_kg_per_m2: f32) -> Cloth {
+    pub fn from_mesh(
+        positions: Vec<Vec3>,
+        triangles: Vec<[u32; 3]>,
+        density_kg_per_m2: f32,
+    ) -> Cloth {
         let n = positions.len();
         let mut mass = vec![0.0f32; n];
         for t in &triangles {

@@ -46,4 +46,3 @@ pub fn sheet_cloth(body: &Aabb, particles: usize, params: &SimParams) -> Cloth {
     cloth.uvs = uvs;
     cloth
 }
-

@@ -43,10 +43,18 @@ pub fn build_springs(pos: &[Vec3], triangles: &[[u32; 3]]) -> (Vec<Spring>, Vec<
     let mut stretch = Vec::with_capacity(keys.len());
     let mut bend = Vec::with_capacity(keys.len());
     for (a, b) in keys {
-        stretch.push(Spring { i: a, j: b, rest_m: len(a, b) });
+        stretch.push(Spring {
+            i: a,
+            j: b,
+            rest_m: len(a, b),
+        });
         let [o1, o2] = edges[&(a, b)];
         if o1 != u32::MAX && o2 != u32::MAX && o1 != o2 {
-            bend.push(Spring { i: o1.min(o2), j: o1.max(o2), rest_m: len(o1, o2) });
+            bend.push(Spring {
+                i: o1.min(o2),
+                j: o1.max(o2),
+                rest_m: len(o1, o2),
+            });
         }
     }
     (stretch, bend)

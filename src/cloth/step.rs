@@ -54,7 +54,11 @@ fn largest_eigenvalue(cloth: &Cloth, springs: &[(u32, u32, f64)]) -> f64 {
     if n == 0 || springs.is_empty() {
         return 0.0;
     }
-    let inv_sqrt_m: Vec<f64> = cloth.mass.iter().map(|m| 1.0 / (*m as f64).sqrt()).collect();
+    let inv_sqrt_m: Vec<f64> = cloth
+        .mass
+        .iter()
+        .map(|m| 1.0 / (*m as f64).sqrt())
+        .collect();
     let dirs: Vec<[f64; 3]> = springs
         .iter()
         .map(|&(i, j, _)| {
@@ -73,11 +77,16 @@ fn largest_eigenvalue(cloth: &Cloth, springs: &[(u32, u32, f64)]) -> f64 {
     let mut w = vec![[0.0f64; 3]; n];
     let mut lambda = 0.0;
     for _ in 0..POWER_ITERATIONS {
-        let norm = v.iter().map(|x| x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sum::<f64>().sqrt();
+        let norm = v
+            .iter()
+            .map(|x| x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+            .sum::<f64>()
+            .sqrt();
         if norm <= 0.0 {
             return lambda;
         }
-        v.iter_mut().for_each(|x| x.iter_mut().for_each(|c| *c /= norm));
+        v.iter_mut()
+            .for_each(|x| x.iter_mut().for_each(|c| *c /= norm));
         w.iter_mut().for_each(|x| *x = [0.0; 3]);
         for (&(i, j, k), d) in springs.iter().zip(&dirs) {
             let (i, j) = (i as usize, j as usize);
@@ -93,7 +102,11 @@ fn largest_eigenvalue(cloth: &Cloth, springs: &[(u32, u32, f64)]) -> f64 {
                 w[j][c] -= inv_sqrt_m[j] * s * d[c];
             }
         }
-        lambda = v.iter().zip(&w).map(|(a, b)| a[0] * b[0] + a[1] * b[1] + a[2] * b[2]).sum::<f64>();
+        lambda = v
+            .iter()
+            .zip(&w)
+            .map(|(a, b)| a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
+            .sum::<f64>();
         std::mem::swap(&mut v, &mut w);
     }
     lambda
@@ -102,8 +115,18 @@ fn largest_eigenvalue(cloth: &Cloth, springs: &[(u32, u32, f64)]) -> f64 {
 /// Chooses the step from the explicit stability bound (see the module docs).
 pub fn stable_step(cloth: &Cloth, p: &SimParams) -> StepPlan {
     let n = cloth.len();
-    let stretch_c = damping_coeffs(&cloth.stretch, &cloth.mass, p.stretch_stiffness_n_per_m, p.spring_damping_ratio);
-    let bend_c = damping_coeffs(&cloth.bend, &cloth.mass, p.bend_stiffness_n_per_m, p.spring_damping_ratio);
+    let stretch_c = damping_coeffs(
+        &cloth.stretch,
+        &cloth.mass,
+        p.stretch_stiffness_n_per_m,
+        p.spring_damping_ratio,
+    );
+    let bend_c = damping_coeffs(
+        &cloth.bend,
+        &cloth.mass,
+        p.bend_stiffness_n_per_m,
+        p.spring_damping_ratio,
+    );
     let mut kk = vec![0.0f64; n]; // Gershgorin row sums for stiffness
     let mut cc = vec![0.0f64; n]; // and for damping
     let mut add = |i: u32, j: u32, k: f32, c: f32| {
@@ -131,15 +154,31 @@ pub fn stable_step(cloth: &Cloth, p: &SimParams) -> StepPlan {
         .stretch
         .iter()
         .map(|s| (s.i, s.j, p.stretch_stiffness_n_per_m as f64))
-        .chain(cloth.bend.iter().map(|s| (s.i, s.j, p.bend_stiffness_n_per_m as f64)))
-        .chain(cloth.seams.iter().map(|&[i, j]| (i, j, p.seam_stiffness_n_per_m as f64)))
+        .chain(
+            cloth
+                .bend
+                .iter()
+                .map(|s| (s.i, s.j, p.bend_stiffness_n_per_m as f64)),
+        )
+        .chain(
+            cloth
+                .seams
+                .iter()
+                .map(|&[i, j]| (i, j, p.seam_stiffness_n_per_m as f64)),
+        )
         .collect();
     let cs: Vec<(u32, u32, f64)> = cloth
         .stretch
         .iter()
         .zip(&stretch_c)
         .map(|(s, c)| (s.i, s.j, *c as f64))
-        .chain(cloth.bend.iter().zip(&bend_c).map(|(s, c)| (s.i, s.j, *c as f64)))
+        .chain(
+            cloth
+                .bend
+                .iter()
+                .zip(&bend_c)
+                .map(|(s, c)| (s.i, s.j, *c as f64)),
+        )
         .collect();
     let w2 = gersh_w2.min(POWER_MARGIN * largest_eigenvalue(cloth, &ks));
     let g = gersh_g.min(POWER_MARGIN * largest_eigenvalue(cloth, &cs)) + p.air_drag_per_s as f64;
@@ -150,7 +189,9 @@ pub fn stable_step(cloth: &Cloth, p: &SimParams) -> StepPlan {
     } else {
         f64::INFINITY
     };
-    let h = (bound * p.step_safety as f64).min(p.max_step_s as f64).max(1e-9);
+    let h = (bound * p.step_safety as f64)
+        .min(p.max_step_s as f64)
+        .max(1e-9);
     let substeps = ((p.frame_dt_s as f64 / h).ceil() as u32).clamp(1, MAX_SUBSTEPS);
     StepPlan {
         dt_s: p.frame_dt_s / substeps as f32,
@@ -168,7 +209,11 @@ fn spring_force(cloth: &mut Cloth, s: &Spring, k: f32, c: f32, tension: bool) {
     let (i, j) = (s.i as usize, s.j as usize);
     let d = cloth.pos[j] - cloth.pos[i];
     let len = d.length();
-    let active = if tension { len > s.rest_m } else { len < s.rest_m };
+    let active = if tension {
+        len > s.rest_m
+    } else {
+        len < s.rest_m
+    };
     if !active || len <= 1e-12 {
         return;
     }
@@ -250,7 +295,10 @@ mod tests {
         let a = stable_step(&c, &p);
         assert!(a.dt_s <= a.bound_s * p.step_safety + 1e-9);
         assert!((a.dt_s * a.substeps as f32 - p.frame_dt_s).abs() < 1e-6);
-        let stiff = SimParams { stretch_stiffness_n_per_m: 4.0 * p.stretch_stiffness_n_per_m, ..p };
+        let stiff = SimParams {
+            stretch_stiffness_n_per_m: 4.0 * p.stretch_stiffness_n_per_m,
+            ..p
+        };
         let b = stable_step(&c, &stiff);
         assert!(b.substeps > a.substeps, "{} vs {}", b.substeps, a.substeps);
     }
@@ -258,7 +306,11 @@ mod tests {
     #[test]
     fn stretch_springs_pull_only_and_bend_springs_push_only() {
         let mut c = grid(2, 1.0);
-        let p = SimParams { gravity_m_per_s2: 0.0, air_drag_per_s: 0.0, ..SimParams::default() };
+        let p = SimParams {
+            gravity_m_per_s2: 0.0,
+            air_drag_per_s: 0.0,
+            ..SimParams::default()
+        };
         let plan = stable_step(&c, &p);
         // compress everything by 10 %: stretch springs inactive, bend spring pushes apart
         for q in &mut c.pos {
@@ -268,9 +320,16 @@ mod tests {
         let b = c.bend[0];
         let f = c.force[b.i as usize];
         let away = (c.pos[b.i as usize] - c.pos[b.j as usize]).normalize();
-        assert!(f.dot(away) > 0.0, "bend spring must push apart when compressed");
+        assert!(
+            f.dot(away) > 0.0,
+            "bend spring must push apart when compressed"
+        );
         let expect = p.bend_stiffness_n_per_m * 0.1 * b.rest_m;
-        assert!((f.length() - expect).abs() < 1e-4 * expect.max(1.0), "{} vs {expect}", f.length());
+        assert!(
+            (f.length() - expect).abs() < 1e-4 * expect.max(1.0),
+            "{} vs {expect}",
+            f.length()
+        );
         // stretch by 10 %: bend inactive, stretch pulls in
         for q in &mut c.pos {
             *q *= 1.1 / 0.9;
@@ -283,7 +342,10 @@ mod tests {
     #[test]
     fn free_fall_matches_symplectic_euler() {
         let mut c = grid(3, 0.1);
-        let p = SimParams { air_drag_per_s: 0.0, ..SimParams::default() };
+        let p = SimParams {
+            air_drag_per_s: 0.0,
+            ..SimParams::default()
+        };
         let plan = stable_step(&c, &p);
         let y0 = c.pos[0].y;
         let h = plan.dt_s;
@@ -293,6 +355,10 @@ mod tests {
         }
         // v_n = n g h, y_n = y0 - g h² n(n+1)/2
         let expect = y0 - p.gravity_m_per_s2 * h * h * 55.0;
-        assert!((c.pos[0].y - expect).abs() < 1e-6, "{} vs {expect}", c.pos[0].y);
+        assert!(
+            (c.pos[0].y - expect).abs() < 1e-6,
+            "{} vs {expect}",
+            c.pos[0].y
+        );
     }
 }

@@ -86,8 +86,11 @@ pub fn is_inside(maps: &BodyMaps, p: Vec3) -> bool {
     if !f.aabb().contains(p) {
         return false;
     }
-    inside_side(maps, Side::Front, f.to_side_image(p, Side::Front, maps.size))
-        && inside_side(maps, Side::Back, f.to_side_image(p, Side::Back, maps.size))
+    inside_side(
+        maps,
+        Side::Front,
+        f.to_side_image(p, Side::Front, maps.size),
+    ) && inside_side(maps, Side::Back, f.to_side_image(p, Side::Back, maps.size))
 }
 
 /// Depth penetration (normalised) of image point `i` on `side`, or None when outside there.
@@ -157,7 +160,13 @@ fn walk_side(
     let mut iy = (start.y.floor() as i32).min(maps.size as i32 - 1);
     let step_x = if d.x > 0.0 { 1 } else { -1 };
     let step_y = if d.y > 0.0 { 1 } else { -1 };
-    let inv = |v: f32| if v != 0.0 { 1.0 / v.abs() } else { f32::INFINITY };
+    let inv = |v: f32| {
+        if v != 0.0 {
+            1.0 / v.abs()
+        } else {
+            f32::INFINITY
+        }
+    };
     let (tdx, tdy) = (inv(d.x), inv(d.y));
     let next_border = |i: i32, step: i32, a: f32, dv: f32| {
         if dv == 0.0 {
@@ -261,7 +270,11 @@ fn nearest_z(maps: &BodyMaps, p: Vec3, motion: Vec3) -> Contact {
         Side::Front => Vec3::Z,
         Side::Back => -Vec3::Z,
     };
-    let fallback = if motion.length_squared() > 0.0 { -motion.normalize() } else { fallback };
+    let fallback = if motion.length_squared() > 0.0 {
+        -motion.normalize()
+    } else {
+        fallback
+    };
     let normal = normal_or(maps, side, i.x.floor() as i32, i.y.floor() as i32, fallback);
     // Prefer the shortest way out along the surface normal: the z penetration `dz` projected
     // on the normal reaches the tangent plane (`dz |n_z|`), which on a steep flank is far
@@ -280,13 +293,25 @@ fn nearest_z(maps: &BodyMaps, p: Vec3, motion: Vec3) -> Contact {
         }
         let point = p.lerp(far, hi) + normal * BACKOFF_M;
         if !is_inside(maps, point) {
-            return Contact { point, normal, side, t: 1.0, kind: ContactKind::NearestZ };
+            return Contact {
+                point,
+                normal,
+                side,
+                t: 1.0,
+                kind: ContactKind::NearestZ,
+            };
         }
     }
     // otherwise straight out along that camera's z: a hair in front of the surface
     let back_off = BACKOFF_M / f.depth_range_m();
     let point = f.from_side_image(Vec3::new(i.x, i.y, (surface - back_off).max(0.0)), side, n);
-    Contact { point, normal, side, t: 1.0, kind: ContactKind::NearestZ }
+    Contact {
+        point,
+        normal,
+        side,
+        t: 1.0,
+        kind: ContactKind::NearestZ,
+    }
 }
 
 /// The paper's continuous detection for a particle that moved from `prev` (P') to `p` (P).
@@ -297,7 +322,11 @@ pub fn continuous_contact(maps: &BodyMaps, prev: Vec3, p: Vec3) -> Contact {
     let motion = p - prev;
     let mut best: Option<(Candidate, Side)> = None;
     let mut fallback: Option<(Candidate, Side)> = None;
-    let mut cands = [[Candidate { t: 0.0, px: 0, py: 0 }; MAX_CANDIDATES]; 2];
+    let mut cands = [[Candidate {
+        t: 0.0,
+        px: 0,
+        py: 0,
+    }; MAX_CANDIDATES]; 2];
     let sides = [Side::Front, Side::Back];
     let mut counts = [0usize; 2];
     for (k, side) in sides.into_iter().enumerate() {
@@ -332,7 +361,11 @@ pub fn continuous_contact(maps: &BodyMaps, prev: Vec3, p: Vec3) -> Contact {
         return nearest_z(maps, p, motion);
     };
     let len = motion.length();
-    let t = if len > 0.0 { (c.t - BACKOFF_M / len).max(0.0) } else { 0.0 };
+    let t = if len > 0.0 {
+        (c.t - BACKOFF_M / len).max(0.0)
+    } else {
+        0.0
+    };
     let fallback_n = if len > 0.0 { -motion / len } else { Vec3::Y };
     Contact {
         point: prev + motion * t,
@@ -350,10 +383,18 @@ pub fn discrete_contact(maps: &BodyMaps, prev: Vec3, p: Vec3) -> Contact {
         return nearest_z(maps, p, p - prev);
     }
     let f = &maps.frame;
-    let side = if p.z >= f.center.z { Side::Front } else { Side::Back };
+    let side = if p.z >= f.center.z {
+        Side::Front
+    } else {
+        Side::Back
+    };
     let i = f.to_side_image(p, side, maps.size);
     let motion = p - prev;
-    let fallback = if motion.length_squared() > 0.0 { -motion.normalize() } else { Vec3::Y };
+    let fallback = if motion.length_squared() > 0.0 {
+        -motion.normalize()
+    } else {
+        Vec3::Y
+    };
     Contact {
         point: prev,
         normal: normal_or(maps, side, i.x.floor() as i32, i.y.floor() as i32, fallback),
@@ -384,7 +425,10 @@ mod tests {
     /// Box [-0.5, 0.5] × [0, 1] × [-0.5, 0.5] (φ = W = 1 m) at 100 px: one pixel is 1 cm.
     /// Slabs given as (x0, x1): y ∈ [0.3, 0.7], z ∈ [-0.1, 0.1]; front normal +Z, back -Z.
     fn slabs(xs: &[(f32, f32)]) -> BodyMaps {
-        let frame = BodyFrame::from_box(&Aabb { min: Vec3::new(-0.5, 0.0, -0.5), max: Vec3::new(0.5, 1.0, 0.5) });
+        let frame = BodyFrame::from_box(&Aabb {
+            min: Vec3::new(-0.5, 0.0, -0.5),
+            max: Vec3::new(0.5, 1.0, 0.5),
+        });
         let mut m = BodyMaps::empty(frame, 100, 0.0);
         for py in 30..70 {
             for px in 0..100 {
@@ -394,7 +438,11 @@ mod tests {
                         let i = (py * 100 + px) as usize;
                         let s = m.side_mut(side);
                         s.depth[i] = 0.4;
-                        s.normal[i] = encode_normal(if side == Side::Front { Vec3::Z } else { -Vec3::Z });
+                        s.normal[i] = encode_normal(if side == Side::Front {
+                            Vec3::Z
+                        } else {
+                            -Vec3::Z
+                        });
                     }
                 }
             }
@@ -424,7 +472,11 @@ mod tests {
     #[test]
     fn hit_on_the_back_segment() {
         let m = slabs(&[(-0.2, 0.2)]);
-        let c = contact(&m, Vec3::new(0.01, 0.45, -0.3), Vec3::new(0.01, 0.45, -0.05));
+        let c = contact(
+            &m,
+            Vec3::new(0.01, 0.45, -0.3),
+            Vec3::new(0.01, 0.45, -0.05),
+        );
         assert_eq!(c.side, Side::Back);
         assert!((c.point.z + 0.1).abs() < 1e-4, "{}", c.point);
         assert!((c.normal + Vec3::Z).length() < 1e-3);
@@ -456,22 +508,39 @@ mod tests {
             // depth at image x = (x + 0.5) * 100 → surface z = 0.5 - depth (W = 1, box from -0.5)
             let depth = 0.4 + 0.002 * ((x + 0.5) * 100.0 - 50.0);
             let want = 0.5 - depth;
-            assert!((c.point.z - want).abs() < 2e-5, "x {x}: {} vs {want}", c.point.z);
+            assert!(
+                (c.point.z - want).abs() < 2e-5,
+                "x {x}: {} vs {want}",
+                c.point.z
+            );
         }
     }
 
     #[test]
     fn miss_is_outside() {
         let m = slabs(&[(-0.2, 0.2)]);
-        for p in [Vec3::new(0.0, 0.5, 0.15), Vec3::new(0.3, 0.5, 0.0), Vec3::new(0.0, 0.8, 0.0), Vec3::new(0.0, 2.0, 0.0)] {
-            assert_eq!(detect(&m, CollisionMode::Continuous, p + Vec3::Y * 0.01, p), Detection::Outside, "{p}");
+        for p in [
+            Vec3::new(0.0, 0.5, 0.15),
+            Vec3::new(0.3, 0.5, 0.0),
+            Vec3::new(0.0, 0.8, 0.0),
+            Vec3::new(0.0, 2.0, 0.0),
+        ] {
+            assert_eq!(
+                detect(&m, CollisionMode::Continuous, p + Vec3::Y * 0.01, p),
+                Detection::Outside,
+                "{p}"
+            );
         }
     }
 
     #[test]
     fn sub_pixel_segment_finds_the_exact_depth_crossing() {
         let m = slabs(&[(-0.2, 0.2)]);
-        let c = contact(&m, Vec3::new(0.003, 0.5, 0.1004), Vec3::new(0.003, 0.5, 0.0996));
+        let c = contact(
+            &m,
+            Vec3::new(0.003, 0.5, 0.1004),
+            Vec3::new(0.003, 0.5, 0.0996),
+        );
         assert_eq!(c.kind, ContactKind::Swept);
         assert!((c.point.z - 0.1).abs() < 2e-5, "{}", c.point);
         assert!((c.t - 0.5).abs() < 0.05, "t = {}", c.t);

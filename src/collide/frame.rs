@@ -150,7 +150,10 @@ mod tests {
         // X_b = -0.3, Y_b = 1.8, Z_b = 0.3 = W
         assert!((i.front.x - (-0.3 + 0.9) / 1.8 * 1000.0).abs() < 1e-3);
         assert!((i.front.y - 1.8 / 1.8 * 1000.0).abs() < 1e-3);
-        assert!(i.front.z.abs() < 1e-6, "front surface of the box is depth 0");
+        assert!(
+            i.front.z.abs() < 1e-6,
+            "front surface of the box is depth 0"
+        );
         assert!((i.back.z - 1.0).abs() < 1e-6);
         assert!((i.back.x - (0.9 + 0.3) / 1.8 * 1000.0).abs() < 1e-3);
     }

@@ -51,7 +51,10 @@ pub fn collide_particles(
             // middle, or a silhouette pixel) would let Eq. (5) keep the inward velocity step
             // after step while the position is held: use the reverse motion instead.
             let motion = pos[i] - prev[i];
-            if c.kind != ContactKind::NearestZ && motion.dot(c.normal) >= 0.0 && motion.length_squared() > 0.0 {
+            if c.kind != ContactKind::NearestZ
+                && motion.dot(c.normal) >= 0.0
+                && motion.length_squared() > 0.0
+            {
                 c.normal = -motion.normalize();
             }
             if slide && mode == CollisionMode::Continuous {

@@ -52,7 +52,13 @@ impl ExactBody {
             .collect();
         let mut order: Vec<u32> = (0..tris.len() as u32).collect();
         let mut nodes = Vec::with_capacity(2 * tris.len() / LEAF + 2);
-        nodes.push(Node { area_normal: Vec3::ZERO, centroid: Vec3::ZERO, radius: 0.0, first: 0, count: 0 });
+        nodes.push(Node {
+            area_normal: Vec3::ZERO,
+            centroid: Vec3::ZERO,
+            radius: 0.0,
+            first: 0,
+            count: 0,
+        });
         build(&tris, &mut order, &mut nodes, 0, 0, tris.len());
         let verts: Vec<parry3d::math::Vector> = mesh
             .positions
@@ -60,7 +66,12 @@ impl ExactBody {
             .map(|p| parry3d::math::Vector::new(p.x, p.y, p.z))
             .collect();
         let shape = parry3d::shape::TriMesh::new(verts, mesh.triangles.clone()).ok();
-        ExactBody { tris, nodes, order, shape }
+        ExactBody {
+            tris,
+            nodes,
+            order,
+            shape,
+        }
     }
 
     /// Generalised winding number of the surface around `p` (1 inside a closed outward mesh,
@@ -112,7 +123,9 @@ impl ExactBody {
     /// Closest point on the surface to `p`, metres.
     pub fn closest_point(&self, p: Vec3) -> Option<Vec3> {
         let s = self.shape.as_ref()?;
-        let q = s.project_local_point(parry3d::math::Vector::new(p.x, p.y, p.z), false).point;
+        let q = s
+            .project_local_point(parry3d::math::Vector::new(p.x, p.y, p.z), false)
+            .point;
         Some(Vec3::new(q.x, q.y, q.z))
     }
 
@@ -122,7 +135,14 @@ impl ExactBody {
     }
 }
 
-fn build(tris: &[[Vec3; 3]], order: &mut [u32], nodes: &mut Vec<Node>, at: usize, lo: usize, hi: usize) {
+fn build(
+    tris: &[[Vec3; 3]],
+    order: &mut [u32],
+    nodes: &mut Vec<Node>,
+    at: usize,
+    lo: usize,
+    hi: usize,
+) {
     let mut min = Vec3::splat(f32::INFINITY);
     let mut max = Vec3::splat(f32::NEG_INFINITY);
     let mut area_normal = Vec3::ZERO;
@@ -138,14 +158,24 @@ fn build(tris: &[[Vec3; 3]], order: &mut [u32], nodes: &mut Vec<Node>, at: usize
         weighted += ar * (a + b + c) / 3.0;
         area_sum += ar;
     }
-    let centroid = if area_sum > 0.0 { weighted / area_sum } else { 0.5 * (min + max) };
+    let centroid = if area_sum > 0.0 {
+        weighted / area_sum
+    } else {
+        0.5 * (min + max)
+    };
     let mut radius = 0.0f32;
     for &t in &order[lo..hi] {
         for v in tris[t as usize] {
             radius = radius.max(v.distance(centroid));
         }
     }
-    nodes[at] = Node { area_normal, centroid, radius, first: lo as u32, count: (hi - lo) as u32 };
+    nodes[at] = Node {
+        area_normal,
+        centroid,
+        radius,
+        first: lo as u32,
+        count: (hi - lo) as u32,
+    };
     if hi - lo <= LEAF {
         return;
     }
@@ -158,7 +188,13 @@ fn build(tris: &[[Vec3; 3]], order: &mut [u32], nodes: &mut Vec<Node>, at: usize
     order[lo..hi].select_nth_unstable_by(mid - lo, |x, y| key(x).total_cmp(&key(y)));
     let first = nodes.len();
     for _ in 0..2 {
-        nodes.push(Node { area_normal: Vec3::ZERO, centroid, radius: 0.0, first: 0, count: 0 });
+        nodes.push(Node {
+            area_normal: Vec3::ZERO,
+            centroid,
+            radius: 0.0,
+            first: 0,
+            count: 0,
+        });
     }
     nodes[at].first = first as u32;
     nodes[at].count = 0;
@@ -175,11 +211,19 @@ mod tests {
     fn winding_number_of_a_sphere_is_one_inside_zero_outside() {
         let s = uv_sphere(Vec3::new(0.0, 1.0, 0.0), 0.3, 48, 96);
         let e = ExactBody::new(&s);
-        for p in [Vec3::new(0.0, 1.0, 0.0), Vec3::new(0.25, 1.05, 0.0), Vec3::new(0.0, 0.75, 0.1)] {
+        for p in [
+            Vec3::new(0.0, 1.0, 0.0),
+            Vec3::new(0.25, 1.05, 0.0),
+            Vec3::new(0.0, 0.75, 0.1),
+        ] {
             let w = e.winding_number(p);
             assert!((w - 1.0).abs() < 0.03, "inside {p}: {w}");
         }
-        for p in [Vec3::new(0.0, 1.4, 0.0), Vec3::new(0.31, 1.0, 0.0), Vec3::new(2.0, 0.0, 3.0)] {
+        for p in [
+            Vec3::new(0.0, 1.4, 0.0),
+            Vec3::new(0.31, 1.0, 0.0),
+            Vec3::new(2.0, 0.0, 3.0),
+        ] {
             let w = e.winding_number(p);
             assert!(w.abs() < 0.03, "outside {p}: {w}");
         }

@@ -2,8 +2,6 @@
 
 pub mod exact;
 
-
-
 use glam::Vec3;
 
 /// Axis-aligned bounding box in metres.
@@ -163,6 +161,6 @@ impl TriMesh {
     }
 }
 
+pub mod gltf_write;
 pub mod import;
 pub mod topology;
-pub mod gltf_write;
