@@ -172,6 +172,20 @@ pub fn measure(
     }
 }
 
+/// Distance to the un-offset body surface of the particles the simulation has in contact
+/// (`cloth.in_contact`, the resting layer), millimetres: the bumpiness of the layer that
+/// touches the body, without the free-hanging cloth that `contact_distance_mm` also counts.
+pub fn contact_layer(exact: &ExactBody, cloth: &Cloth) -> Stats {
+    let d: Vec<f64> = cloth
+        .pos
+        .iter()
+        .zip(&cloth.in_contact)
+        .filter(|(_, c)| **c)
+        .map(|(p, _)| exact.distance(*p) as f64 * 1e3)
+        .collect();
+    Stats::of(&d)
+}
+
 /// The whole `drape --report` JSON.
 #[derive(Debug, Clone, Serialize)]
 pub struct DrapeReport {
@@ -193,6 +207,8 @@ pub struct DrapeReport {
     pub max_penetration_mm: f64,
     /// Contact distance statistics at the end, millimetres.
     pub contact_distance_mm: Stats,
+    /// Distance statistics of the particles in contact in the last frame, millimetres.
+    pub contact_layer_mm: Stats,
     /// Largest distance between paired seam vertices at the end, millimetres.
     pub max_seam_gap_mm: f64,
     /// Particles in contact in the last frame (image-space).

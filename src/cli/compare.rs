@@ -50,6 +50,7 @@ struct Side {
     penetrating_particles: usize,
     max_penetration_mm: f64,
     contact_distance_mm: report::Stats,
+    contact_layer_mm: report::Stats,
     collision_ms_per_step: f64,
     cloth_ms_per_step: f64,
     frames: u64,
@@ -174,6 +175,10 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
     let acc: Vec<Accuracy> = sims
         .iter()
         .map(|s| report::measure(&exact, &body_box, &s.cloth, params.epsilon_m))
+        .collect();
+    let layer: Vec<report::Stats> = sims
+        .iter()
+        .map(|s| report::contact_layer(&exact, &s.cloth))
         .collect();
     let per_step = |s: &Simulation| {
         let steps = s.totals.steps.max(1) as f64;
@@ -351,6 +356,7 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
             penetrating_particles: acc[k].penetrating_particles,
             max_penetration_mm: acc[k].max_penetration_mm,
             contact_distance_mm: acc[k].contact_distance_mm,
+            contact_layer_mm: layer[k],
             collision_ms_per_step: col,
             cloth_ms_per_step: cl,
             frames: sims[k].totals.frames,
@@ -377,11 +383,13 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
     std::fs::write(&json_path, serde_json::to_string_pretty(&summary)?)
         .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", json_path.display()))?;
     eprintln!(
-        "tryon: contact-distance std: discrete {:.3} mm ({} penetrating), continuous {:.3} mm ({} penetrating); {} , {} and {}",
+        "tryon: contact-distance std: discrete {:.3} mm ({} penetrating), continuous {:.3} mm ({} penetrating); in-contact layer std: discrete {:.3} mm, continuous {:.3} mm; {} , {} and {}",
         acc[0].contact_distance_mm.std,
         acc[0].penetrating_particles,
         acc[1].contact_distance_mm.std,
         acc[1].penetrating_particles,
+        layer[0].std,
+        layer[1].std,
         a.out.display(),
         zoom_path.display(),
         json_path.display()

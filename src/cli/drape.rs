@@ -110,6 +110,7 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
         penetrating_particles: acc.penetrating_particles,
         max_penetration_mm: acc.max_penetration_mm,
         contact_distance_mm: acc.contact_distance_mm,
+        contact_layer_mm: report::contact_layer(&exact, &sim.cloth),
         max_seam_gap_mm: sim.cloth.max_seam_gap_m() as f64 * 1e3,
         contacts_last_frame: last.particles_in_contact,
         degenerate_contacts: sim.totals.degenerate,
