@@ -119,6 +119,9 @@ struct App {
     error: Option<anyhow::Error>,
 }
 
+/// Format of the view egui samples a lane texture through (see `LaneView::egui_view`).
+const EGUI_VIEW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
 /// One simulation's image: its own renderer (own cloth buffers) drawing into a texture that
 /// egui shows.
 struct LaneView {
@@ -146,8 +149,11 @@ impl LaneView {
     ) -> anyhow::Result<LaneView> {
         let renderer = SceneRenderer::new(gpu, OFFSCREEN_FORMAT, samples)?;
         let (texture, view, targets) = Self::textures(gpu, samples, w, h);
-        let tex_id =
-            egui_renderer.register_native_texture(&gpu.device, &view, wgpu::FilterMode::Linear);
+        let tex_id = egui_renderer.register_native_texture(
+            &gpu.device,
+            &Self::egui_view(&texture),
+            wgpu::FilterMode::Linear,
+        );
         Ok(LaneView {
             renderer,
             texture,
@@ -180,11 +186,21 @@ impl LaneView {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::TEXTURE_BINDING
                 | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
+            view_formats: &[EGUI_VIEW_FORMAT],
         });
         let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
         let targets = RenderTargets::new(gpu, OFFSCREEN_FORMAT, samples, w, h);
         (texture, view, targets)
+    }
+
+    /// The view egui samples: the same bytes read without sRGB decoding, because egui works on
+    /// gamma-encoded colours (sampling the sRGB view would hand it linear values: too dark).
+    fn egui_view(texture: &wgpu::Texture) -> wgpu::TextureView {
+        texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("lane colour for egui"),
+            format: Some(EGUI_VIEW_FORMAT),
+            ..Default::default()
+        })
     }
 
     fn resize(&mut self, gpu: &Gpu, egui_renderer: &mut egui_wgpu::Renderer, (w, h): (u32, u32)) {
@@ -194,7 +210,7 @@ impl LaneView {
         let (texture, view, targets) = Self::textures(gpu, self.renderer.sample_count(), w, h);
         egui_renderer.update_egui_texture_from_wgpu_texture(
             &gpu.device,
-            &view,
+            &Self::egui_view(&texture),
             wgpu::FilterMode::Linear,
             self.tex_id,
         );

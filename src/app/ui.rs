@@ -141,6 +141,11 @@ pub fn draw(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState) -> Vec<Comma
     if shot {
         st.screenshot_requested = true;
     }
+    // F frames everything (not while typing into a text field)
+    let typing = ui.ctx().egui_wants_keyboard_input();
+    if !typing && ui.input_mut(|i| i.consume_key(egui::Modifiers::NONE, egui::Key::F)) {
+        model.frame_camera = true;
+    }
     egui::Panel::left("controls")
         .resizable(true)
         .default_size(290.0)
@@ -430,10 +435,10 @@ fn controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds: &mut V
                 ui.checkbox(&mut model.settings.show_debug, "debug maps");
                 ui.checkbox(&mut model.settings.show_stats, "stats");
             });
-            if ui.button("Frame all").clicked() {
+            if ui.button("Frame all (F)").clicked() {
                 model.frame_camera = true;
             }
-            ui.label(egui::RichText::new("drag: orbit · right drag: pan · wheel: zoom").weak());
+            ui.label(egui::RichText::new("drag: orbit · right/middle drag: pan · wheel: zoom · F: frame all · F12: screenshot").weak());
         });
 }
 
