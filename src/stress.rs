@@ -72,6 +72,48 @@ fn energy(c: &Cloth, p: &SimParams) -> f64 {
     e
 }
 
+impl Case {
+    /// A case that must not blow up (energy growth up to 2 % of `m g r`) nor penetrate.
+    fn new(name: &'static str, params: SimParams, particles: usize, frames: u32) -> Case {
+        Case {
+            name,
+            params,
+            particles,
+            frames,
+            v0: Vec3::ZERO,
+            max_growth: 0.02,
+            no_penetration: true,
+            allowance_px: 0.0,
+        }
+    }
+    /// Every particle starts with velocity `v0`.
+    fn impact(self, v0: Vec3) -> Case {
+        Case {
+            v0,
+            max_growth: 0.0,
+            ..self
+        }
+    }
+    /// Allowed energy growth, fraction of `m g r`.
+    fn growth(self, max_growth: f64) -> Case {
+        Case { max_growth, ..self }
+    }
+    /// Penetration is reported, not failed.
+    fn may_penetrate(self) -> Case {
+        Case {
+            no_penetration: false,
+            ..self
+        }
+    }
+    /// Penetration up to this many pixels is allowed.
+    fn allow_px(self, allowance_px: f64) -> Case {
+        Case {
+            allowance_px,
+            ..self
+        }
+    }
+}
+
 struct Case {
     name: &'static str,
     params: SimParams,
@@ -93,163 +135,110 @@ pub fn run_suite(quick: bool, mut progress: impl FnMut(&str)) -> StressReport {
     let d = SimParams::default();
     let (n, f) = if quick { (400, 60) } else { (2500, 240) };
     let cases = vec![
-        Case {
-            name: "defaults",
-            params: d.clone(),
-            particles: n,
-            frames: f,
-            v0: Vec3::ZERO,
-            max_growth: 0.02,
-            no_penetration: true,
-            allowance_px: 0.0,
-        },
-        Case {
-            name: "discrete_defaults",
-            params: SimParams {
+        Case::new("defaults", d.clone(), n, f),
+        Case::new(
+            "discrete_defaults",
+            SimParams {
                 collision: CollisionMode::Discrete,
                 ..d.clone()
             },
-            particles: n,
-            frames: f,
-            v0: Vec3::ZERO,
-            max_growth: 0.02,
-            no_penetration: true,
-            allowance_px: 0.0,
-        },
-        Case {
-            name: "stiffest_springs",
-            params: SimParams {
+            n,
+            f,
+        ),
+        Case::new(
+            "stiffest_springs",
+            SimParams {
                 stretch_stiffness_n_per_m: 1e5,
                 bend_stiffness_n_per_m: 1e5,
                 ..d.clone()
             },
-            particles: n / 4,
-            frames: f / 4,
-            v0: Vec3::ZERO,
-            max_growth: 0.02,
-            no_penetration: true,
-            allowance_px: 0.0,
-        },
-        Case {
-            name: "no_damping",
-            params: SimParams {
+            n / 4,
+            f / 4,
+        ),
+        Case::new(
+            "no_damping",
+            SimParams {
                 spring_damping_ratio: 0.0,
                 air_drag_per_s: 0.0,
                 friction: 0.0,
                 ..d.clone()
             },
-            particles: n,
-            frames: f,
-            v0: Vec3::ZERO,
-            max_growth: 0.05,
-            no_penetration: true,
-            allowance_px: 0.0,
-        },
-        Case {
-            name: "largest_frame_step",
-            params: SimParams {
+            n,
+            f,
+        )
+        .growth(0.05),
+        Case::new(
+            "largest_frame_step",
+            SimParams {
                 frame_dt_s: 0.1,
                 max_step_s: 0.1,
                 ..d.clone()
             },
-            particles: n,
-            frames: f / 4,
-            v0: Vec3::ZERO,
-            max_growth: 0.02,
-            no_penetration: true,
-            allowance_px: 0.0,
-        },
-        Case {
-            name: "fast_impact_20m_per_s",
-            params: d.clone(),
-            particles: n,
-            frames: f / 2,
-            v0: Vec3::new(0.0, -20.0, 0.0),
-            max_growth: 0.0,
-            no_penetration: true,
-            allowance_px: 0.0,
-        },
-        Case {
-            name: "full_restitution_no_friction",
-            params: SimParams {
+            n,
+            f / 4,
+        ),
+        Case::new("fast_impact_20m_per_s", d.clone(), n, f / 2).impact(Vec3::new(0.0, -20.0, 0.0)),
+        Case::new(
+            "full_restitution_no_friction",
+            SimParams {
                 restitution: 1.0,
                 friction: 0.0,
                 ..d.clone()
             },
-            particles: n,
-            frames: f,
-            v0: Vec3::ZERO,
-            max_growth: 0.05,
-            no_penetration: true,
-            allowance_px: 0.0,
-        },
-        Case {
-            name: "epsilon_zero",
-            params: SimParams {
+            n,
+            f,
+        )
+        .growth(0.05),
+        Case::new(
+            "epsilon_zero",
+            SimParams {
                 epsilon_m: 0.0,
                 ..d.clone()
             },
-            particles: n,
-            frames: f,
-            v0: Vec3::ZERO,
-            max_growth: 0.02,
-            no_penetration: true,
-            allowance_px: 1.0,
-        },
-        Case {
-            name: "epsilon_largest",
-            params: SimParams {
+            n,
+            f,
+        )
+        .allow_px(1.0),
+        Case::new(
+            "epsilon_largest",
+            SimParams {
                 epsilon_m: 0.1,
                 ..d.clone()
             },
-            particles: n,
-            frames: f,
-            v0: Vec3::ZERO,
-            max_growth: 0.02,
-            no_penetration: true,
-            allowance_px: 0.0,
-        },
-        Case {
-            name: "map_size_16_bounded",
-            params: SimParams {
+            n,
+            f,
+        ),
+        Case::new(
+            "map_size_16_bounded",
+            SimParams {
                 map_size: 16,
                 ..d.clone()
             },
-            particles: n,
-            frames: f,
-            v0: Vec3::ZERO,
-            max_growth: 1.0,
-            no_penetration: false,
-            allowance_px: 0.0,
-        },
-        Case {
-            name: "map_size_4096",
-            params: SimParams {
+            n,
+            f,
+        )
+        .growth(1.0)
+        .may_penetrate(),
+        Case::new(
+            "map_size_4096",
+            SimParams {
                 map_size: 4096,
                 ..d.clone()
             },
-            particles: n,
-            frames: f / 2,
-            v0: Vec3::ZERO,
-            max_growth: 0.02,
-            no_penetration: true,
-            allowance_px: 0.0,
-        },
-        Case {
-            name: "nan_parameters_are_clamped",
-            params: SimParams {
+            n,
+            f / 2,
+        ),
+        Case::new(
+            "nan_parameters_are_clamped",
+            SimParams {
                 friction: f32::NAN,
                 stretch_stiffness_n_per_m: f32::INFINITY,
                 epsilon_m: -1.0,
                 ..d.clone()
             },
-            particles: n,
-            frames: f / 4,
-            v0: Vec3::ZERO,
-            max_growth: 0.02,
-            no_penetration: true,
-            allowance_px: 0.0,
-        },
+            n,
+            f / 4,
+        ),
     ];
     let body = uv_sphere(Vec3::new(0.0, 1.0, 0.0), 0.3, 96, 192);
     let exact = ExactBody::new(&body);
