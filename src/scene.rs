@@ -2,7 +2,7 @@
 //! that results (the built-in `sheet:N` or a sewing pattern).
 
 use crate::cloth::Cloth;
-use crate::mesh::{Aabb, TriMesh};
+use crate::mesh::TriMesh;
 use crate::params::SimParams;
 use std::path::{Path, PathBuf};
 
@@ -78,11 +78,6 @@ pub fn load_avatar(
     units: crate::mesh::import::Units,
 ) -> anyhow::Result<crate::mesh::import::LoadedMesh> {
     Ok(crate::mesh::import::load_mesh(path, units)?)
-}
-
-/// Body mesh facts that reports print.
-pub fn body_summary(mesh: &TriMesh) -> (usize, usize, Aabb) {
-    (mesh.positions.len(), mesh.triangles.len(), mesh.aabb())
 }
 
 /// An avatar and the cloth to drape on it, ready to simulate.

@@ -6,7 +6,8 @@
 //! images whose texture ids it leaves in [`UiState::lane_textures`].
 
 use super::model::{Command, Model};
-use crate::collide::maps::{decode_normal, BodyMaps, FAR};
+use crate::collide::maps::{BodyMaps, FAR};
+use crate::collide::preview::{map_rgb, MapPicture};
 use crate::collide::Side;
 use crate::params::{CollisionMode, SimParams};
 use crate::scene::GarmentSpec;
@@ -523,58 +524,18 @@ fn short(s: &str) -> String {
     }
 }
 
-/// Turbo-like colour map for depth in [0, 1) (near = warm); empty = dark grey.
-fn depth_color(z: f32, lo: f32, hi: f32) -> Color32 {
-    if z >= FAR {
-        return Color32::from_gray(28);
-    }
-    let t = ((z - lo) / (hi - lo).max(1e-6)).clamp(0.0, 1.0);
-    let stops = [
-        (0.0, [250, 230, 80]),
-        (0.35, [240, 120, 40]),
-        (0.7, [170, 40, 90]),
-        (1.0, [40, 20, 110]),
-    ];
-    for w in stops.windows(2) {
-        let ((t0, c0), (t1, c1)) = (w[0], w[1]);
-        if t <= t1 {
-            let f = (t - t0) / (t1 - t0);
-            let mix = |a: u8, b: u8| (a as f32 + f * (b as f32 - a as f32)) as u8;
-            return Color32::from_rgb(mix(c0[0], c1[0]), mix(c0[1], c1[1]), mix(c0[2], c1[2]));
-        }
-    }
-    Color32::from_rgb(40, 20, 110)
-}
-
-/// A colour image of one map, downsampled to at most 1024² (nearest), row 0 at the top.
+/// One map as an egui image (the shared preview, at most 1024² pixels).
 fn map_image(maps: &BodyMaps, kind: MapKind) -> ColorImage {
-    let n = maps.size as usize;
-    let stride = n.div_ceil(1024).max(1);
-    let m = n / stride;
-    let side = maps.side(kind.side());
-    let (mut lo, mut hi) = (1.0f32, 0.0f32);
-    for &z in side.depth.iter().filter(|&&z| z < FAR) {
-        lo = lo.min(z);
-        hi = hi.max(z);
-    }
-    let mut px = Vec::with_capacity(m * m);
-    for row in 0..m {
-        let y = n - 1 - row * stride; // top of the image = top of the map
-        for col in 0..m {
-            let i = y * n + col * stride;
-            let z = side.depth[i];
-            px.push(match kind {
-                MapKind::FrontDepth | MapKind::BackDepth => depth_color(z, lo, hi),
-                _ if z >= FAR => Color32::from_gray(28),
-                _ => {
-                    let v = decode_normal(side.normal[i]) * 0.5 + glam::Vec3::splat(0.5);
-                    let c = |f: f32| (f.clamp(0.0, 1.0) * 255.0) as u8;
-                    Color32::from_rgb(c(v.x), c(v.y), c(v.z))
-                }
-            });
-        }
-    }
-    ColorImage::new([m, m], px)
+    let what = match kind {
+        MapKind::FrontDepth | MapKind::BackDepth => MapPicture::Depth,
+        _ => MapPicture::Normal,
+    };
+    let (m, px) = map_rgb(maps, kind.side(), what, 1024);
+    let px = px
+        .into_iter()
+        .map(|[r, g, b]| Color32::from_rgb(r, g, b))
+        .collect();
+    ColorImage::new([m as usize, m as usize], px)
 }
 
 fn debug_maps(ui: &mut egui::Ui, model: &Model, st: &mut UiState) {

@@ -1,9 +1,10 @@
-//! `tryon bake`: the four body maps as PNG images (depth colour-mapped, normals as 0.5 n + 0.5).
+//! `tryon bake`: the four body maps as PNG images (depth colour-mapped, normals as 0.5 n + 0.5,
+//! the same pictures as the viewer's debug panel).
 
 use super::SceneArgs;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use tryon::collide::maps::{decode_normal, FAR};
+use tryon::collide::preview::{map_rgb, MapPicture};
 use tryon::collide::{BodyMaps, Side};
 
 /// Options of `tryon bake`.
@@ -33,11 +34,11 @@ pub fn run(a: BakeArgs) -> anyhow::Result<()> {
     for side in [Side::Front, Side::Back] {
         let name = if side == Side::Front { "front" } else { "back" };
         save(
-            &depth_image(&maps, side),
+            &picture(&maps, side, MapPicture::Depth),
             &a.out.join(format!("{name}_depth.png")),
         )?;
         save(
-            &normal_image(&maps, side),
+            &picture(&maps, side, MapPicture::Normal),
             &a.out.join(format!("{name}_normal.png")),
         )?;
     }
@@ -53,38 +54,8 @@ fn save(img: &image::RgbImage, path: &Path) -> anyhow::Result<()> {
         .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))
 }
 
-/// Depth map as an image (top row = top of the body): near = bright, far/empty = black.
-pub fn depth_image(maps: &BodyMaps, side: Side) -> image::RgbImage {
-    let n = maps.size;
-    image::RgbImage::from_fn(n, n, |x, y| {
-        let d = maps.side(side).depth[((n - 1 - y) * n + x) as usize];
-        if d >= FAR {
-            image::Rgb([0, 0, 0])
-        } else {
-            let v = 1.0 - d.clamp(0.0, 1.0);
-            // a warm colour ramp keeps depth steps visible
-            image::Rgb([
-                (255.0 * v.sqrt()) as u8,
-                (255.0 * v) as u8,
-                (255.0 * v * v) as u8,
-            ])
-        }
-    })
-}
-
-/// Normal map as an image with the paper's encoding C = 0.5 N + 0.5 (Eq. 2).
-pub fn normal_image(maps: &BodyMaps, side: Side) -> image::RgbImage {
-    let n = maps.size;
-    image::RgbImage::from_fn(n, n, |x, y| {
-        let i = ((n - 1 - y) * n + x) as usize;
-        if maps.side(side).depth[i] >= FAR {
-            return image::Rgb([0, 0, 0]);
-        }
-        let v = decode_normal(maps.side(side).normal[i]) * 0.5 + 0.5;
-        image::Rgb([
-            (255.0 * v.x) as u8,
-            (255.0 * v.y) as u8,
-            (255.0 * v.z) as u8,
-        ])
-    })
+/// One map as an image (the shared preview used by the viewer's debug panel too).
+fn picture(maps: &BodyMaps, side: Side, what: MapPicture) -> image::RgbImage {
+    let (m, px) = map_rgb(maps, side, what, maps.size);
+    image::RgbImage::from_fn(m, m, |x, y| image::Rgb(px[(y * m + x) as usize]))
 }

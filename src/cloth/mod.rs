@@ -44,7 +44,7 @@ pub struct Cloth {
     /// Seam pairs pulled together by zero-rest-length springs with a clamped force.
     pub seams: Vec<[u32; 2]>,
     /// Scratch force accumulator (newtons), kept to avoid a per-step allocation.
-    pub force: Vec<Vec3>,
+    pub(crate) force: Vec<Vec3>,
 }
 
 impl Cloth {

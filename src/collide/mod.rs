@@ -3,6 +3,7 @@
 pub mod detect;
 pub mod frame;
 pub mod maps;
+pub mod preview;
 pub mod response;
 
 pub use detect::{detect, is_inside, Contact, ContactKind, Detection};
