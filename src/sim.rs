@@ -4,6 +4,7 @@
 use crate::cloth::{step, Cloth, StepPlan};
 use crate::collide::{collide_particles, BodyMaps, CollisionStats};
 use crate::params::SimParams;
+use glam::Vec3;
 use std::time::Instant;
 
 /// What one frame did and cost.
@@ -197,5 +198,62 @@ impl Simulation {
         self.totals.contacts += fs.contacts as u64;
         self.totals.degenerate += fs.degenerate as u64;
         fs
+    }
+}
+
+/// Particle speed, measured as displacement over a frame divided by the frame time, under which
+/// the cloth counts as still, metres per second.
+pub const REST_SPEED_M_PER_S: f32 = 0.02;
+/// Simulated seconds the cloth must stay still to be at rest.
+pub const REST_SECONDS: f64 = 1.0;
+
+/// Decides when a cloth has come to rest: every particle moved less than
+/// [`REST_SPEED_M_PER_S`] × frame time per frame, for [`REST_SECONDS`] of simulated time.
+/// Displacement, not the velocity field, is what counts: a particle held at a contact can carry
+/// a velocity that the response cancels every step without ever moving.
+#[derive(Debug, Clone, Default)]
+pub struct RestTracker {
+    last: Vec<Vec3>,
+    still_s: f64,
+    /// Fastest particle of the last frame, metres per second (displacement / frame time).
+    pub speed_m_per_s: f32,
+}
+
+impl RestTracker {
+    /// Starts over (after a reset, a new scene or a parameter change).
+    pub fn restart(&mut self) {
+        self.last.clear();
+        self.still_s = 0.0;
+        self.speed_m_per_s = f32::INFINITY;
+    }
+
+    /// Records the positions after a frame of `frame_dt_s` seconds; true when at rest.
+    pub fn update(&mut self, pos: &[Vec3], frame_dt_s: f32) -> bool {
+        if self.last.len() != pos.len() {
+            self.last = pos.to_vec();
+            self.still_s = 0.0;
+            self.speed_m_per_s = f32::INFINITY;
+            return false;
+        }
+        let moved = self
+            .last
+            .iter()
+            .zip(pos)
+            .map(|(a, b)| a.distance_squared(*b))
+            .fold(0.0f32, f32::max)
+            .sqrt();
+        self.last.copy_from_slice(pos);
+        self.speed_m_per_s = moved / frame_dt_s.max(1e-9);
+        if self.speed_m_per_s < REST_SPEED_M_PER_S {
+            self.still_s += frame_dt_s as f64;
+        } else {
+            self.still_s = 0.0;
+        }
+        self.at_rest()
+    }
+
+    /// True once the cloth has been still for [`REST_SECONDS`].
+    pub fn at_rest(&self) -> bool {
+        self.still_s >= REST_SECONDS
     }
 }

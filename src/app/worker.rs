@@ -13,16 +13,14 @@ use crate::mesh::exact::ExactBody;
 use crate::mesh::TriMesh;
 use crate::params::{CollisionMode, SimParams};
 use crate::report::{self, Accuracy};
-use crate::sim::{FrameStats, Simulation, WeldFn};
+use crate::sim::{FrameStats, RestTracker, Simulation, WeldFn};
+#[cfg(doc)]
+use crate::sim::{REST_SECONDS, REST_SPEED_M_PER_S};
 use glam::Vec3;
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, TryRecvError};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-/// Fastest particle speed under which the cloth counts as still, metres per second.
-pub const REST_SPEED_M_PER_S: f32 = 0.02;
-/// Simulated seconds the cloth must stay still before the worker sleeps.
-pub const REST_SECONDS: f64 = 1.0;
 /// Wall time between exact accuracy measurements while simulating.
 pub const MEASURE_EVERY: Duration = Duration::from_secs(1);
 /// The worker never simulates faster than this many frames per wall-clock second.
@@ -182,6 +180,7 @@ struct Lane {
     last: FrameStats,
     penetrations: usize,
     accuracy: Option<Accuracy>,
+    rest: RestTracker,
 }
 
 struct Worker {
@@ -194,7 +193,6 @@ struct Worker {
     compare: bool,
     playing: bool,
     at_rest: bool,
-    still_s: f64,
     revision: u64,
     scene_revision: u64,
     message: Option<(u64, String)>,
@@ -219,7 +217,6 @@ impl Worker {
             compare: false,
             playing: true,
             at_rest: false,
-            still_s: 0.0,
             revision: 0,
             scene_revision: 0,
             message: None,
@@ -309,6 +306,7 @@ impl Worker {
                 last: FrameStats::default(),
                 penetrations: 0,
                 accuracy: None,
+                rest: RestTracker::default(),
             });
         }
         self.restart_rest();
@@ -317,7 +315,7 @@ impl Worker {
 
     fn restart_rest(&mut self) {
         self.at_rest = false;
-        self.still_s = 0.0;
+        self.lanes.iter_mut().for_each(|l| l.rest.restart());
     }
 
     fn apply(&mut self, cmd: WorkerCmd) {
@@ -419,18 +417,11 @@ impl Worker {
             ));
             return;
         }
-        let speed = self
-            .lanes
-            .iter()
-            .map(|l| l.sim.cloth.max_speed())
-            .fold(0.0f32, f32::max);
-        let frame_s = self.lanes[0].sim.params().frame_dt_s as f64;
-        if speed < REST_SPEED_M_PER_S {
-            self.still_s += frame_s;
-        } else {
-            self.still_s = 0.0;
+        let mut rest = true;
+        for l in &mut self.lanes {
+            let dt = l.sim.params().frame_dt_s;
+            rest &= l.rest.update(&l.sim.cloth.pos, dt);
         }
-        let rest = self.still_s >= REST_SECONDS;
         if rest || self.last_measure.elapsed() >= MEASURE_EVERY {
             self.measure();
         }

@@ -6,9 +6,12 @@
 //! - [`queries`]: the benchmark scenes, a drape driver that mirrors `Simulation::step_frame`
 //!   for any [`Method`], and the recorded `(P', P)` query sets;
 //! - [`run`]: the measurements, `results.csv` and `results.md`;
+//! - [`perf`]: `tryon perf`, throughput of the hot paths against their straightforward versions;
 //! - [`plot`]: the PNG plots (drawn with `image`, text with the bundled Hack font).
 
 pub mod exact_ref;
+pub mod perf;
+pub mod perf_drape;
 pub mod plot;
 pub mod queries;
 pub mod run;

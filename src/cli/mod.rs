@@ -7,6 +7,7 @@ mod compare;
 mod drape;
 mod inspect;
 mod mannequin;
+mod perf;
 mod scene_args;
 mod stress;
 
@@ -35,6 +36,8 @@ enum Command {
     MakeMannequin(mannequin::MannequinArgs),
     /// Run time against error: continuous vs discrete vs the exact reference.
     Bench(bench::BenchArgs),
+    /// Throughput of the hot paths against their straightforward versions, in one run.
+    Perf(perf::PerfArgs),
     /// The numerical stability suite.
     Stress(stress::StressArgs),
     /// Discrete vs continuous collision side by side: PNG, close-up and JSON.
@@ -52,6 +55,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Inspect(a)) => inspect::run(a),
         Some(Command::MakeMannequin(a)) => mannequin::run(a),
         Some(Command::Stress(a)) => stress::run(a),
+        Some(Command::Perf(a)) => perf::run(a),
         #[cfg(feature = "viewer")]
         Some(Command::Compare(a)) => compare::run(a),
         Some(Command::Bench(a)) => bench::run(a),
