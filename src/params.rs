@@ -36,6 +36,44 @@ impl std::str::FromStr for CollisionMode {
     }
 }
 
+/// How the cloth is integrated in time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Integrator {
+    /// The paper's baseline: symplectic Euler, Eq. (1), with the step from the explicit
+    /// stability bound (`cloth::step`).
+    #[default]
+    #[serde(rename = "explicit")]
+    ExplicitEuler,
+    /// XPBD with small steps (Macklin et al. 2019): `xpbd_substeps` substeps per frame, one
+    /// constraint iteration each, constraints from the same springs (`cloth::xpbd`).
+    Xpbd,
+}
+
+impl Integrator {
+    /// Name used on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::ExplicitEuler => "explicit",
+            Integrator::Xpbd => "xpbd",
+        }
+    }
+}
+
+impl std::str::FromStr for Integrator {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "explicit" | "explicit-euler" | "euler" => Ok(Integrator::ExplicitEuler),
+            "xpbd" => Ok(Integrator::Xpbd),
+            _ => Err(format!("unknown integrator '{s}': use explicit or xpbd")),
+        }
+    }
+}
+
+/// Smallest and largest XPBD substep count per frame.
+pub const XPBD_SUBSTEPS_RANGE: (u32, u32) = (1, 1000);
+
 /// Smallest and largest map size (pixels per side) the bakers accept.
 pub const MAP_SIZE_RANGE: (u32, u32) = (16, 8192);
 
@@ -88,6 +126,11 @@ pub struct SimParams {
     pub weld_distance_m: f32,
     /// Seconds over which gravity is eased in from zero (draping tools sew first). Default: 0.5.
     pub gravity_ease_s: f32,
+    /// Time integrator. Default: explicit Euler (the paper's method).
+    pub integrator: Integrator,
+    /// XPBD substeps per frame (1..=1000), one constraint iteration each; only read when
+    /// `integrator` is XPBD. Default: 10.
+    pub xpbd_substeps: u32,
 }
 
 impl Default for SimParams {
@@ -113,6 +156,8 @@ impl Default for SimParams {
             seam_max_force_n: 0.02,
             weld_distance_m: 0.004,
             gravity_ease_s: 0.5,
+            integrator: Integrator::ExplicitEuler,
+            xpbd_substeps: 10,
         }
     }
 }
@@ -183,6 +228,14 @@ impl SimParams {
         range("seam_max_force_n", self.seam_max_force_n, 0.0, 100.0)?;
         range("weld_distance_m", self.weld_distance_m, 0.0, 0.05)?;
         range("gravity_ease_s", self.gravity_ease_s, 0.0, 10.0)?;
+        let (lo, hi) = XPBD_SUBSTEPS_RANGE;
+        if self.xpbd_substeps < lo || self.xpbd_substeps > hi {
+            return Err(ParamError {
+                name: "xpbd_substeps",
+                value: self.xpbd_substeps as f64,
+                reason: format!("must be in [{lo}, {hi}] substeps per frame"),
+            });
+        }
         Ok(())
     }
 
@@ -227,6 +280,10 @@ impl SimParams {
             seam_max_force_n: c(self.seam_max_force_n, d.seam_max_force_n, 0.0, 100.0),
             weld_distance_m: c(self.weld_distance_m, d.weld_distance_m, 0.0, 0.05),
             gravity_ease_s: c(self.gravity_ease_s, d.gravity_ease_s, 0.0, 10.0),
+            integrator: self.integrator,
+            xpbd_substeps: self
+                .xpbd_substeps
+                .clamp(XPBD_SUBSTEPS_RANGE.0, XPBD_SUBSTEPS_RANGE.1),
         }
     }
 }
@@ -249,5 +306,32 @@ mod tests {
         assert!(fixed.validate().is_ok());
         assert_eq!(fixed.friction, p.friction);
         assert_eq!(fixed.map_size, 16);
+    }
+
+    #[test]
+    fn integrator_parses_serialises_and_substeps_are_range_checked() {
+        assert_eq!("xpbd".parse::<Integrator>(), Ok(Integrator::Xpbd));
+        assert_eq!(
+            "explicit".parse::<Integrator>(),
+            Ok(Integrator::ExplicitEuler)
+        );
+        assert!("verlet".parse::<Integrator>().is_err());
+        for i in [Integrator::ExplicitEuler, Integrator::Xpbd] {
+            assert_eq!(i.name().parse::<Integrator>(), Ok(i));
+        }
+        let p = SimParams {
+            integrator: Integrator::Xpbd,
+            xpbd_substeps: 0,
+            ..SimParams::default()
+        };
+        let e = p.validate().unwrap_err();
+        assert_eq!(e.name, "xpbd_substeps");
+        assert_eq!(p.clamped().xpbd_substeps, XPBD_SUBSTEPS_RANGE.0);
+        let json = serde_json::to_string(&p).unwrap();
+        assert!(json.contains("\"integrator\":\"xpbd\""), "{json}");
+        // older parameter files without the new fields still load, with the defaults
+        let old: SimParams = serde_json::from_str("{\"friction\": 0.5}").unwrap();
+        assert_eq!(old.integrator, Integrator::ExplicitEuler);
+        assert_eq!(old.xpbd_substeps, 10);
     }
 }

@@ -66,6 +66,8 @@ pub struct Simulation {
     pub totals: Totals,
     /// Optional welding of close seam pairs (set by garment loading).
     pub weld: Option<WeldFn>,
+    /// XPBD constraints, built on the first XPBD frame and whenever the topology changes.
+    xpbd: Option<crate::cloth::xpbd::XpbdSolver>,
 }
 
 impl Simulation {
@@ -83,6 +85,7 @@ impl Simulation {
             time_s: 0.0,
             totals: Totals::default(),
             weld: None,
+            xpbd: None,
         }
     }
 
@@ -138,6 +141,9 @@ impl Simulation {
 
     /// Simulates one frame (`frame_dt_s`): substeps of forces, Eq. (1), collision, Eq. (5).
     pub fn step_frame(&mut self) -> FrameStats {
+        if self.params.integrator == crate::params::Integrator::Xpbd {
+            return self.step_frame_xpbd();
+        }
         self.replan();
         let p = &self.params;
         let mut fs = FrameStats {
@@ -182,6 +188,64 @@ impl Simulation {
             fs.contacts += contacts;
             fs.degenerate += degenerate;
             t += self.plan.dt_s as f64;
+        }
+        if let Some(weld) = self.weld {
+            fs.welded = weld(&mut self.cloth, &self.params);
+            if fs.welded > 0 {
+                self.plan_dirty = true;
+            }
+        }
+        fs.particles_in_contact = self.cloth.in_contact.iter().filter(|&&c| c).count();
+        self.time_s = t;
+        self.totals.frames += 1;
+        self.totals.steps += fs.substeps as u64;
+        self.totals.collision_ms += fs.collision_ms;
+        self.totals.cloth_ms += fs.cloth_ms;
+        self.totals.contacts += fs.contacts as u64;
+        self.totals.degenerate += fs.degenerate as u64;
+        fs
+    }
+}
+
+impl Simulation {
+    /// One frame with XPBD (`cloth::xpbd`): `xpbd_substeps` substeps, each predict, one
+    /// constraint pass, velocities from positions, then the same collision as the explicit path.
+    fn step_frame_xpbd(&mut self) -> FrameStats {
+        use crate::cloth::xpbd;
+        let p = &self.params;
+        let n = p.xpbd_substeps.max(1);
+        let h = p.frame_dt_s / n as f32;
+        let mut fs = FrameStats {
+            substeps: n,
+            dt_s: h,
+            ..Default::default()
+        };
+        self.cloth.in_contact.iter_mut().for_each(|c| *c = false);
+        if !self.cloth.pin_until_s.is_empty() {
+            self.cloth.release_pins(self.time_s);
+        }
+        let t0 = Instant::now();
+        let solver = match self.xpbd.take() {
+            Some(s) if s.fits(&self.cloth, p) => s,
+            _ => xpbd::XpbdSolver::new(&self.cloth, p),
+        };
+        let solver = self.xpbd.insert(solver);
+        let mut inv_mass = Vec::new();
+        xpbd::inverse_masses(&self.cloth, &mut inv_mass);
+        fs.cloth_ms += t0.elapsed().as_secs_f64() * 1e3;
+        let mut t = self.time_s;
+        for _ in 0..n {
+            let ease = if p.gravity_ease_s > 0.0 {
+                (t / p.gravity_ease_s as f64).min(1.0) as f32
+            } else {
+                1.0
+            };
+            let (c, ms) = xpbd::substep(&mut self.cloth, solver, &inv_mass, &self.maps, p, h, ease);
+            fs.cloth_ms += ms.cloth_ms;
+            fs.collision_ms += ms.collision_ms;
+            fs.contacts += c.contacts;
+            fs.degenerate += c.degenerate;
+            t += h as f64;
         }
         if let Some(weld) = self.weld {
             fs.welded = weld(&mut self.cloth, &self.params);

@@ -74,6 +74,14 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
     let steps = sim.totals.steps.max(1) as f64;
     let frames = sim.totals.frames.max(1) as f64;
     let plan = sim.plan().clone();
+    // the step actually taken: the explicit plan's, or XPBD's fixed substeps
+    let (dt_s, substeps) = match params.integrator {
+        tryon::params::Integrator::ExplicitEuler => (plan.dt_s, plan.substeps),
+        tryon::params::Integrator::Xpbd => (
+            params.frame_dt_s / params.xpbd_substeps as f32,
+            params.xpbd_substeps,
+        ),
+    };
     let cb = sim.cloth.aabb();
     let r = DrapeReport {
         avatar: AvatarInfo::new(&scene.avatar_label, &scene.body),
@@ -91,8 +99,8 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
             epsilon_m: params.epsilon_m,
             friction: params.friction,
             restitution: params.restitution,
-            dt_s: plan.dt_s,
-            substeps: plan.substeps,
+            dt_s,
+            substeps,
             all: params.clone(),
         },
         frames: sim.totals.frames,

@@ -1,7 +1,7 @@
 //! Scene options shared by `drape`, `compare`, `view` and `bake`: they fill one `SimParams`.
 
 use std::path::PathBuf;
-use tryon::params::{CollisionMode, SimParams};
+use tryon::params::{CollisionMode, Integrator, SimParams};
 use tryon::scene::GarmentSpec;
 
 /// Avatar, garment and the collision parameters users tune most.
@@ -34,6 +34,13 @@ pub struct SceneArgs {
     /// Garment particle spacing in metres.
     #[arg(long, allow_negative_numbers = true)]
     pub spacing: Option<f32>,
+    /// Time integrator: explicit (symplectic Euler at the stability bound, the paper) or xpbd
+    /// (XPBD with small steps).
+    #[arg(long)]
+    pub integrator: Option<Integrator>,
+    /// XPBD substeps per frame (1..1000), one constraint iteration each.
+    #[arg(long)]
+    pub xpbd_substeps: Option<u32>,
     /// All parameters as a JSON file (the `params.all` object of a report); flags override it.
     #[arg(long)]
     pub params: Option<PathBuf>,
@@ -69,6 +76,12 @@ impl SceneArgs {
         }
         if let Some(v) = self.spacing {
             p.particle_spacing_m = v;
+        }
+        if let Some(v) = self.integrator {
+            p.integrator = v;
+        }
+        if let Some(v) = self.xpbd_substeps {
+            p.xpbd_substeps = v;
         }
         p.validate()?;
         Ok(p)

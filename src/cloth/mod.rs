@@ -1,10 +1,12 @@
 //! Mass-spring cloth (paper §1): tension-only stretch springs on mesh edges, compression-only
 //! bend springs across shared edges, zero-rest-length seam springs, symplectic Euler (Eq. 1)
-//! with the step chosen from the explicit stability bound.
+//! with the step chosen from the explicit stability bound; [`xpbd`] is the second integrator
+//! (XPBD with small steps) behind the same springs.
 
 pub mod sheet;
 pub mod springs;
 pub mod step;
+pub mod xpbd;
 
 pub use springs::{build_springs, Spring};
 pub use step::{stable_step, StepPlan};
