@@ -324,13 +324,14 @@ mod tests {
             xpbd_substeps: 0,
             ..SimParams::default()
         };
-        let e = p.validate().unwrap_err();
+        let e = p.validate().expect_err("0 substeps is out of range");
         assert_eq!(e.name, "xpbd_substeps");
         assert_eq!(p.clamped().xpbd_substeps, XPBD_SUBSTEPS_RANGE.0);
-        let json = serde_json::to_string(&p).unwrap();
+        let json = serde_json::to_string(&p).expect("serialise");
         assert!(json.contains("\"integrator\":\"xpbd\""), "{json}");
         // older parameter files without the new fields still load, with the defaults
-        let old: SimParams = serde_json::from_str("{\"friction\": 0.5}").unwrap();
+        let old: SimParams =
+            serde_json::from_str("{\"friction\": 0.5}").expect("old parameter file");
         assert_eq!(old.integrator, Integrator::ExplicitEuler);
         assert_eq!(old.xpbd_substeps, 10);
     }

@@ -12,6 +12,7 @@
 pub mod exact_ref;
 pub mod perf;
 pub mod perf_drape;
+pub mod perf_integrator;
 pub mod plot;
 pub mod queries;
 pub mod run;

@@ -518,12 +518,12 @@ mod tests {
         let h = p.frame_dt_s / 10.0;
         let mut c = pair();
         c.seams.push([0, 1]);
-        c.pinned[0] = true;
+        c.pinned[1] = true;
         c.pos[1] = Vec3::new(0.5, 0.0, 0.0);
         one_solve(&mut c, &p, h);
-        assert_eq!(c.pos[0], Vec3::ZERO);
-        // |Δλ| <= f_max h², so particle 1 (w = 10 /kg) moves at most w f_max h²
-        let moved = 0.5 - c.pos[1].x;
+        assert_eq!(c.pos[1], Vec3::new(0.5, 0.0, 0.0));
+        // |Δλ| <= f_max h², so particle 0 (w = 10 /kg) moves at most w f_max h² (toward 1)
+        let moved = c.pos[0].x;
         let most = 10.0 * p.seam_max_force_n * h * h;
         assert!(
             moved > 0.0 && moved <= most * (1.0 + 1e-4),
