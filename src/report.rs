@@ -186,6 +186,34 @@ pub fn contact_layer(exact: &ExactBody, cloth: &Cloth) -> Stats {
     Stats::of(&d)
 }
 
+/// What the divergence guard ([`crate::sim::guard`]) did during a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct GuardInfo {
+    /// Frames rolled back and redone with a halved step.
+    pub recoveries: u64,
+    /// Most step halvings one frame needed (substeps × 2^n).
+    pub max_halvings: u32,
+    /// The most recent fault, in words (`null`: none).
+    pub last_fault: Option<String>,
+    /// The same fault, as data.
+    pub last_fault_detail: Option<crate::sim::Fault>,
+    /// Stepping stopped on a fault that halving did not cure.
+    pub stopped: bool,
+}
+
+impl GuardInfo {
+    /// From the simulation's running totals.
+    pub fn from_totals(t: &crate::sim::Totals) -> GuardInfo {
+        GuardInfo {
+            recoveries: t.recoveries,
+            max_halvings: t.max_halvings,
+            last_fault: t.last_fault.map(|f| f.to_string()),
+            last_fault_detail: t.last_fault,
+            stopped: t.stopped,
+        }
+    }
+}
+
 /// The whole `drape --report` JSON.
 #[derive(Debug, Clone, Serialize)]
 pub struct DrapeReport {
@@ -221,4 +249,6 @@ pub struct DrapeReport {
     pub diverged: bool,
     /// Kinetic energy at the end, joules.
     pub kinetic_energy_j: f64,
+    /// What the divergence guard did.
+    pub guard: GuardInfo,
 }

@@ -7,6 +7,9 @@ use crate::params::SimParams;
 use glam::Vec3;
 use std::time::Instant;
 
+pub mod guard;
+pub use guard::{Fault, GuardConfig};
+
 /// What one frame did and cost.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct FrameStats {
@@ -26,6 +29,14 @@ pub struct FrameStats {
     pub particles_in_contact: usize,
     /// Seam pairs welded this frame.
     pub welded: usize,
+    /// Divergence guard: times this frame was rolled back and redone with a halved step.
+    pub recoveries: u32,
+    /// Divergence guard: step halvings in effect (substeps = planned × 2^halvings).
+    pub halvings: u32,
+    /// Divergence guard: the fault this frame recovered from (or stopped on).
+    pub fault: Option<Fault>,
+    /// Divergence guard: stepping has stopped (the fault persisted at the smallest step).
+    pub stopped: bool,
 }
 
 /// Running totals over all frames.
@@ -43,6 +54,14 @@ pub struct Totals {
     pub contacts: u64,
     /// Summed contacts resolved by the ±z fallback.
     pub degenerate: u64,
+    /// Divergence guard: frames rolled back and redone with a halved step.
+    pub recoveries: u64,
+    /// Divergence guard: most step halvings a frame needed.
+    pub max_halvings: u32,
+    /// Divergence guard: the most recent fault.
+    pub last_fault: Option<Fault>,
+    /// Divergence guard: stepping stopped on a fault that halving did not cure.
+    pub stopped: bool,
 }
 
 /// Seam welding hook: called once per frame, returns how many pairs it welded.
@@ -66,6 +85,8 @@ pub struct Simulation {
     pub totals: Totals,
     /// Optional welding of close seam pairs (set by garment loading).
     pub weld: Option<WeldFn>,
+    /// Divergence guard state ([`guard`]).
+    guard: guard::GuardState,
 }
 
 impl Simulation {
@@ -83,6 +104,7 @@ impl Simulation {
             time_s: 0.0,
             totals: Totals::default(),
             weld: None,
+            guard: guard::GuardState::default(),
         }
     }
 
@@ -136,8 +158,9 @@ impl Simulation {
         self.plan_dirty = true;
     }
 
-    /// Simulates one frame (`frame_dt_s`): substeps of forces, Eq. (1), collision, Eq. (5).
-    pub fn step_frame(&mut self) -> FrameStats {
+    /// One frame without the divergence guard: substeps of forces, Eq. (1), collision, Eq. (5).
+    /// [`Simulation::step_frame`] (in [`guard`]) wraps it.
+    fn step_frame_unguarded(&mut self) -> FrameStats {
         self.replan();
         let p = &self.params;
         let mut fs = FrameStats {

@@ -4,7 +4,7 @@ use super::SceneArgs;
 use std::path::PathBuf;
 use std::time::Instant;
 use tryon::mesh::exact::ExactBody;
-use tryon::report::{self, AvatarInfo, DrapeReport, GarmentInfo, ParamInfo, Timing};
+use tryon::report::{self, AvatarInfo, DrapeReport, GarmentInfo, GuardInfo, ParamInfo, Timing};
 use tryon::scene::Scene;
 use tryon::sim::Simulation;
 
@@ -54,6 +54,14 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
     let limit = body_box.padded(body_box.size().max_element().max(0.1) * 3.0);
     for f in 0..a.frames {
         last = sim.step_frame();
+        if last.stopped {
+            diverged = true;
+            eprintln!(
+                "tryon: warning: {}",
+                sim.stability_message().unwrap_or_default()
+            );
+            break;
+        }
         if sim.cloth.has_nan()
             || sim.cloth.pos.iter().any(|p| !limit.contains(*p))
             || sim.cloth.max_speed() > DIVERGED_SPEED_M_PER_S
@@ -117,6 +125,7 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
         nan: sim.cloth.has_nan(),
         diverged,
         kinetic_energy_j: sim.cloth.kinetic_energy(),
+        guard: GuardInfo::from_totals(&sim.totals),
     };
     let json = serde_json::to_string_pretty(&r)?;
     match &a.report {

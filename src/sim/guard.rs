@@ -1,0 +1,466 @@
+//! The divergence guard around [`Simulation::step_frame`]: explicit mass-spring cloth blows up
+//! when stiffness, mass and step do not fit (or a parameter changes behind the step planner's
+//! back), so every frame is checkpointed, checked for NaN/Inf, energy growth and runaway
+//! strain, and on a fault rolled back and redone with the step halved. The UI and the reports
+//! read what happened from [`FrameStats`], [`Totals`] and [`Simulation::stability_message`].
+//!
+//! Checks, after a frame, against the state before it:
+//! - **non-finite**: any position or velocity NaN or infinite;
+//! - **energy growth**: kinetic energy after the frame above
+//!   `ENERGY_FACTOR × (kinetic + elastic energy before) + ENERGY_FACTOR × W_g + floor`, where
+//!   `W_g = M |g| (v_max T + |g| T²)` bounds the work gravity can do in the frame `T` (a damped
+//!   cloth can only turn stored energy and gravity's work into motion; an unstable integrator
+//!   multiplies it every step);
+//! - **overstretch**: a stretch spring between two free particles (neither pinned nor in
+//!   contact this frame; collision response may legitimately displace particles) longer than
+//!   [`GuardConfig::max_strain`] × its rest length, where that ratio also exceeds what the whole
+//!   cloth's weight could hold statically (`1 + M |g| / (k l_min)`, so that very soft cloth
+//!   hanging under its weight is not a fault).
+//!
+//! Recovery: restore the checkpoint, double the substeps (halve the step), redo; up to
+//! [`GuardConfig::max_halvings`] times. The smaller step is kept for
+//! [`GuardConfig::relax_after_frames`] clean frames, then relaxed one halving at a time. If the
+//! frame still fails at the smallest step, the last good state is restored and stepping stops
+//! (every later frame is a no-op reporting the fault) until the parameters change or
+//! [`Simulation::reset`].
+
+use super::{FrameStats, Simulation};
+use crate::cloth::Cloth;
+use crate::params::SimParams;
+use serde::Serialize;
+
+/// Why a frame was rejected.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Fault {
+    /// A position or velocity became NaN or infinite.
+    NonFinite,
+    /// Kinetic energy rose beyond what stored energy and gravity can explain.
+    EnergyGrowth {
+        /// Kinetic energy before the frame, joules.
+        before_j: f64,
+        /// Kinetic energy after the frame, joules.
+        after_j: f64,
+        /// The most the frame could legitimately reach, joules.
+        allowed_j: f64,
+    },
+    /// A free stretch spring exceeded the strain limit.
+    Overstretch {
+        /// Largest length / rest length among free springs.
+        ratio: f32,
+        /// The limit it exceeded.
+        limit: f32,
+    },
+}
+
+impl std::fmt::Display for Fault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Fault::NonFinite => write!(f, "NaN or infinite cloth state"),
+            Fault::EnergyGrowth {
+                before_j,
+                after_j,
+                allowed_j,
+            } => write!(
+                f,
+                "kinetic energy jumped from {before_j:.3e} J to {after_j:.3e} J (at most {allowed_j:.3e} J is explicable)"
+            ),
+            Fault::Overstretch { ratio, limit } => write!(
+                f,
+                "a stretch spring reached {ratio:.1}x its rest length (limit {limit:.1}x)"
+            ),
+        }
+    }
+}
+
+/// Thresholds of the guard.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GuardConfig {
+    /// Checks and recovery on (true by default).
+    pub enabled: bool,
+    /// Most step halvings tried on one frame (each doubles the substeps).
+    pub max_halvings: u32,
+    /// Clean frames after which one halving is given back.
+    pub relax_after_frames: u32,
+    /// Strain limit (length / rest length) of free stretch springs.
+    pub max_strain: f32,
+}
+
+impl Default for GuardConfig {
+    fn default() -> Self {
+        GuardConfig {
+            enabled: true,
+            max_halvings: 6,
+            relax_after_frames: 60,
+            max_strain: 3.0,
+        }
+    }
+}
+
+/// Factor on the energy a frame may end with (symplectic Euler's energy error is O(h), bounded;
+/// an unstable mode grows by orders of magnitude within one frame).
+const ENERGY_FACTOR: f64 = 2.0;
+
+/// Guard state kept in the simulation.
+#[derive(Debug, Clone, Default)]
+pub struct GuardState {
+    /// Thresholds.
+    pub config: GuardConfig,
+    /// Step halvings currently in effect.
+    halvings: u32,
+    /// Clean frames since the last fault.
+    clean_frames: u32,
+    /// Why stepping stopped, if it did.
+    stopped: Option<Fault>,
+    /// The most recent fault (recovered or not).
+    last_fault: Option<Fault>,
+    /// Simulated time of the most recent fault, seconds.
+    last_fault_time_s: f64,
+}
+
+/// Energy and strain summary of a cloth state.
+#[derive(Debug, Clone, Copy)]
+struct Probe {
+    kinetic_j: f64,
+    elastic_j: f64,
+    max_speed: f64,
+    mass_kg: f64,
+    max_free_strain: f32,
+    min_rest_m: f32,
+}
+
+fn probe(c: &Cloth, p: &SimParams) -> Probe {
+    let mut kinetic_j = 0.0;
+    let mut max_speed = 0.0f64;
+    let mut mass_kg = 0.0;
+    for (v, m) in c.vel.iter().zip(&c.mass) {
+        let s2 = v.length_squared() as f64;
+        kinetic_j += 0.5 * *m as f64 * s2;
+        max_speed = max_speed.max(s2);
+        mass_kg += *m as f64;
+    }
+    let free = |i: u32| {
+        let i = i as usize;
+        !c.pinned.get(i).copied().unwrap_or(false) && !c.in_contact.get(i).copied().unwrap_or(false)
+    };
+    let mut elastic_j = 0.0;
+    let mut max_free_strain = 0.0f32;
+    let mut min_rest_m = f32::INFINITY;
+    let ks = p.stretch_stiffness_n_per_m as f64;
+    for s in &c.stretch {
+        let l = c.pos[s.i as usize].distance(c.pos[s.j as usize]);
+        if l > s.rest_m {
+            elastic_j += 0.5 * ks * ((l - s.rest_m) as f64).powi(2);
+        }
+        if s.rest_m > 0.0 {
+            min_rest_m = min_rest_m.min(s.rest_m);
+            if free(s.i) && free(s.j) {
+                max_free_strain = max_free_strain.max(l / s.rest_m);
+            }
+        }
+    }
+    let kb = p.bend_stiffness_n_per_m as f64;
+    for s in &c.bend {
+        let l = c.pos[s.i as usize].distance(c.pos[s.j as usize]);
+        if l < s.rest_m {
+            elastic_j += 0.5 * kb * ((l - s.rest_m) as f64).powi(2);
+        }
+    }
+    // seam springs: zero rest length, force clamped at seam_max_force_n
+    let (k, fmax) = (p.seam_stiffness_n_per_m as f64, p.seam_max_force_n as f64);
+    for &[a, b] in &c.seams {
+        let d = c.pos[a as usize].distance(c.pos[b as usize]) as f64;
+        elastic_j += if k <= 0.0 {
+            0.0
+        } else if k * d <= fmax {
+            0.5 * k * d * d
+        } else {
+            fmax * d - 0.5 * fmax * fmax / k
+        };
+    }
+    Probe {
+        kinetic_j,
+        elastic_j,
+        max_speed: max_speed.sqrt(),
+        mass_kg,
+        max_free_strain,
+        min_rest_m,
+    }
+}
+
+/// The first fault of the frame that went from `before` to `after` (cloth `c`), if any.
+fn check(c: &Cloth, p: &SimParams, cfg: &GuardConfig, before: &Probe) -> Option<Fault> {
+    if c.has_nan() {
+        return Some(Fault::NonFinite);
+    }
+    let after = probe(c, p);
+    if !after.kinetic_j.is_finite() || !after.elastic_j.is_finite() {
+        return Some(Fault::NonFinite);
+    }
+    let g = p.gravity_m_per_s2.abs() as f64;
+    let t = p.frame_dt_s as f64;
+    let gravity_work = before.mass_kg * g * (before.max_speed * t + g * t * t);
+    // floor: the kinetic energy of the whole cloth at 1 cm/s, so a still cloth may start moving
+    let floor = 0.5 * before.mass_kg * 1e-4;
+    let allowed_j = ENERGY_FACTOR * (before.kinetic_j + before.elastic_j + gravity_work) + floor;
+    if after.kinetic_j > allowed_j {
+        return Some(Fault::EnergyGrowth {
+            before_j: before.kinetic_j,
+            after_j: after.kinetic_j,
+            allowed_j,
+        });
+    }
+    let k = p.stretch_stiffness_n_per_m as f64;
+    if k > 0.0 && after.min_rest_m.is_finite() {
+        let hanging = 1.0 + before.mass_kg * g / (k * after.min_rest_m as f64);
+        let limit = (cfg.max_strain as f64).max(hanging) as f32;
+        if after.max_free_strain > limit && after.max_free_strain > before.max_free_strain {
+            return Some(Fault::Overstretch {
+                ratio: after.max_free_strain,
+                limit,
+            });
+        }
+    }
+    None
+}
+
+impl Simulation {
+    /// Simulates one frame (`frame_dt_s`) under the divergence guard (module docs): substeps of
+    /// forces, Eq. (1), collision, Eq. (5); on a numerical fault the frame is rolled back and
+    /// redone with the step halved. Never leaves NaN in the cloth.
+    pub fn step_frame(&mut self) -> FrameStats {
+        if self.plan_dirty {
+            // new parameters (or a reset): the planner starts over, so does the guard
+            self.guard.halvings = 0;
+            self.guard.clean_frames = 0;
+            self.guard.stopped = None;
+        }
+        self.replan();
+        if let Some(fault) = self.guard.stopped {
+            return FrameStats {
+                dt_s: self.plan.dt_s,
+                halvings: self.guard.halvings,
+                fault: Some(fault),
+                stopped: true,
+                ..Default::default()
+            };
+        }
+        if !self.guard.config.enabled {
+            return self.step_frame_unguarded();
+        }
+        let checkpoint = self.cloth.clone();
+        let (time0, totals0) = (self.time_s, self.totals);
+        let before = probe(&self.cloth, &self.params);
+        let mut recoveries = 0u32;
+        let mut spent_ms = 0.0;
+        loop {
+            self.replan();
+            let plan0 = (self.plan.substeps, self.plan.dt_s);
+            let h = self.guard.halvings;
+            let factor = 1u32 << h;
+            let substeps = plan0.0.saturating_mul(factor);
+            self.plan.substeps = substeps;
+            self.plan.dt_s = plan0.1 / factor as f32;
+            let mut fs = self.step_frame_unguarded();
+            if !self.plan_dirty {
+                self.plan.substeps = plan0.0;
+                self.plan.dt_s = plan0.1;
+            }
+            let fault = check(&self.cloth, &self.params, &self.guard.config, &before);
+            let Some(fault) = fault else {
+                fs.recoveries = recoveries;
+                fs.halvings = h;
+                fs.fault = if recoveries > 0 {
+                    self.guard.last_fault
+                } else {
+                    None
+                };
+                self.totals.collision_ms += spent_ms;
+                self.totals.recoveries += recoveries as u64;
+                self.totals.max_halvings = self.totals.max_halvings.max(h);
+                self.totals.last_fault = self.guard.last_fault;
+                if recoveries == 0 && h > 0 {
+                    self.guard.clean_frames += 1;
+                    if self.guard.clean_frames >= self.guard.config.relax_after_frames {
+                        self.guard.halvings -= 1;
+                        self.guard.clean_frames = 0;
+                    }
+                }
+                return fs;
+            };
+            // roll back
+            spent_ms += fs.collision_ms + fs.cloth_ms;
+            self.cloth = checkpoint.clone();
+            self.time_s = time0;
+            self.totals = totals0;
+            self.guard.last_fault = Some(fault);
+            self.guard.last_fault_time_s = time0;
+            self.guard.clean_frames = 0;
+            if h >= self.guard.config.max_halvings || substeps >= crate::cloth::step::MAX_SUBSTEPS {
+                self.guard.stopped = Some(fault);
+                self.totals.recoveries += recoveries as u64;
+                self.totals.last_fault = Some(fault);
+                self.totals.stopped = true;
+                return FrameStats {
+                    dt_s: self.plan.dt_s,
+                    halvings: h,
+                    recoveries,
+                    fault: Some(fault),
+                    stopped: true,
+                    ..Default::default()
+                };
+            }
+            self.guard.halvings = h + 1;
+            recoveries += 1;
+        }
+    }
+
+    /// Guard thresholds (tests and tools may tighten or disable them).
+    pub fn guard_config_mut(&mut self) -> &mut GuardConfig {
+        &mut self.guard.config
+    }
+
+    /// Step halvings the guard currently applies on top of the planned step.
+    pub fn guard_halvings(&self) -> u32 {
+        self.guard.halvings
+    }
+
+    /// Why stepping stopped, if the guard gave up (cleared by new parameters or a reset).
+    pub fn guard_stopped(&self) -> Option<Fault> {
+        self.guard.stopped
+    }
+
+    /// A one-line message for the UI about the guard's state: `None` while nothing happened
+    /// since the start; otherwise what the last fault was and what was done about it.
+    pub fn stability_message(&self) -> Option<String> {
+        if let Some(f) = self.guard.stopped {
+            return Some(format!(
+                "simulation stopped at t = {:.2} s: {f}, even with the step halved {} times; change the parameters or reset",
+                self.guard.last_fault_time_s, self.guard.halvings
+            ));
+        }
+        let f = self.guard.last_fault?;
+        Some(if self.guard.halvings > 0 {
+            format!(
+                "unstable step at t = {:.2} s ({f}): rolled back, now using {}x substeps",
+                self.guard.last_fault_time_s,
+                1u32 << self.guard.halvings
+            )
+        } else {
+            format!(
+                "recovered from an unstable step at t = {:.2} s ({f}); back to the planned step",
+                self.guard.last_fault_time_s
+            )
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bake::bake_cpu;
+    use crate::body::shapes::uv_sphere;
+    use crate::cloth::sheet::sheet_cloth;
+    use glam::Vec3;
+
+    fn scene(particles: usize) -> (Simulation, SimParams) {
+        let body = uv_sphere(Vec3::new(0.0, 1.0, 0.0), 0.3, 32, 64);
+        let p = SimParams {
+            map_size: 128,
+            ..SimParams::default()
+        };
+        let maps = bake_cpu(&body, p.epsilon_m, p.map_size).expect("bake");
+        let cloth = sheet_cloth(&body.aabb(), particles, &p);
+        (Simulation::new(cloth, maps, p.clone()), p)
+    }
+
+    /// Masses cut by 400x behind the planner's back: the planned step is 20x over the
+    /// stability bound, which explodes without the guard.
+    fn sabotage(sim: &mut Simulation) {
+        sim.cloth.mass.iter_mut().for_each(|m| *m /= 400.0);
+    }
+
+    #[test]
+    fn without_the_guard_the_sabotaged_step_diverges() {
+        let (mut sim, _) = scene(400);
+        sim.guard_config_mut().enabled = false;
+        sabotage(&mut sim);
+        let mut blew_up = false;
+        for _ in 0..60 {
+            sim.step_frame();
+            if sim.cloth.has_nan() || sim.cloth.max_speed() > 1e3 {
+                blew_up = true;
+                break;
+            }
+        }
+        assert!(blew_up, "the test setup must be unstable without the guard");
+    }
+
+    #[test]
+    fn unstable_step_is_caught_rolled_back_and_recovered() {
+        let (mut sim, _) = scene(400);
+        sabotage(&mut sim);
+        let mut recoveries = 0;
+        for f in 0..120 {
+            let fs = sim.step_frame();
+            assert!(!sim.cloth.has_nan(), "NaN reached cloth.pos at frame {f}");
+            assert!(!fs.stopped, "gave up at frame {f}: {:?}", fs.fault);
+            recoveries += fs.recoveries;
+            assert!(
+                sim.cloth.max_speed() < 50.0,
+                "speed {} at frame {f}",
+                sim.cloth.max_speed()
+            );
+        }
+        assert!(recoveries > 0);
+        assert_eq!(sim.totals.recoveries, recoveries as u64);
+        assert!(sim.totals.max_halvings >= 3, "{}", sim.totals.max_halvings);
+        assert!(sim.totals.last_fault.is_some());
+        assert_eq!(sim.totals.frames, 120);
+        assert!(sim.stability_message().is_some());
+        // the cloth still fell onto the sphere (it was simulated, not frozen)
+        assert!(sim.cloth.pos.iter().any(|q| q.y < 1.25));
+    }
+
+    #[test]
+    fn hopeless_step_stops_with_the_last_good_state_and_reason() {
+        let (mut sim, _) = scene(100);
+        sim.guard_config_mut().max_halvings = 1;
+        sim.cloth.mass.iter_mut().for_each(|m| *m /= 1e6);
+        // a small deterministic shake so the unstable modes start at once
+        for (i, v) in sim.cloth.vel.iter_mut().enumerate() {
+            *v = Vec3::new(0.0, if i % 2 == 0 { 0.01 } else { -0.01 }, 0.0);
+        }
+        for _ in 0..10 {
+            sim.step_frame();
+        }
+        assert!(!sim.cloth.has_nan());
+        let stopped = sim.guard_stopped().expect("must stop");
+        assert!(matches!(
+            stopped,
+            Fault::NonFinite | Fault::EnergyGrowth { .. } | Fault::Overstretch { .. }
+        ));
+        let before = sim.cloth.pos.clone();
+        let fs = sim.step_frame();
+        assert!(fs.stopped && fs.substeps == 0);
+        assert_eq!(before, sim.cloth.pos, "a stopped simulation must not move");
+        assert!(sim.totals.stopped);
+        let msg = sim.stability_message().expect("message");
+        assert!(msg.contains("stopped"), "{msg}");
+        // a reset clears the stop
+        sim.reset();
+        let fs = sim.step_frame();
+        assert!(!fs.stopped);
+    }
+
+    #[test]
+    fn a_stable_drape_never_trips_the_guard() {
+        let (mut sim, _) = scene(400);
+        for _ in 0..120 {
+            let fs = sim.step_frame();
+            assert_eq!(fs.recoveries, 0, "{:?}", fs.fault);
+        }
+        assert_eq!(sim.totals.recoveries, 0);
+        assert!(sim.stability_message().is_none());
+    }
+}
