@@ -157,8 +157,7 @@ impl Simulation {
                 1.0
             };
             let t0 = Instant::now();
-            step::accumulate_forces(&mut self.cloth, p, &self.plan, ease);
-            step::integrate(&mut self.cloth, self.plan.dt_s);
+            step::advance(&mut self.cloth, p, &self.plan, ease, None, false);
             let t1 = Instant::now();
             let c = &mut self.cloth;
             let CollisionStats {

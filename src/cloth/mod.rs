@@ -2,10 +2,12 @@
 //! bend springs across shared edges, zero-rest-length seam springs, symplectic Euler (Eq. 1)
 //! with the step chosen from the explicit stability bound.
 
+pub mod layout;
 pub mod sheet;
 pub mod springs;
 pub mod step;
 
+pub use layout::ForceLayout;
 pub use springs::{build_springs, Spring};
 pub use step::{stable_step, StepPlan};
 
@@ -45,6 +47,8 @@ pub struct Cloth {
     pub seams: Vec<[u32; 2]>,
     /// Scratch force accumulator (newtons), kept to avoid a per-step allocation.
     pub(crate) force: Vec<Vec3>,
+    /// Scratch per-spring forces of the optimised solver (newtons, on each spring's first end).
+    pub(crate) spring_force: Vec<Vec3>,
 }
 
 impl Cloth {
@@ -83,6 +87,7 @@ impl Cloth {
             pin_until_s: Vec::new(),
             in_contact: vec![false; n],
             force: vec![Vec3::ZERO; n],
+            spring_force: Vec::new(),
             mass,
             pos: positions,
             triangles,

@@ -8,9 +8,11 @@
 //! bound, capped by `max_step_s`, and the frame is split into equal substeps. Power iteration
 //! on the same operator tightens the Gershgorin bound (taken when smaller, with a 15 % margin).
 
+use super::layout::{ForceLayout, SpringRow, J_END};
 use super::{Cloth, Spring};
 use crate::params::SimParams;
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// Step size and per-spring damping coefficients for one cloth and parameter set.
 #[derive(Debug, Clone, PartialEq)]
@@ -25,6 +27,8 @@ pub struct StepPlan {
     pub stretch_c: Vec<f32>,
     /// Damping coefficient of each bend spring, N·s/m.
     pub bend_c: Vec<f32>,
+    /// The springs packed for the optimised solver (built for the cloth the plan was made for).
+    pub layout: ForceLayout,
 }
 
 /// Most substeps a frame may take; parameters are range-checked so this is never reached by a
@@ -197,72 +201,311 @@ pub fn stable_step(cloth: &Cloth, p: &SimParams) -> StepPlan {
         dt_s: p.frame_dt_s / substeps as f32,
         substeps,
         bound_s: bound.min(f32::MAX as f64) as f32,
+        layout: ForceLayout::new(cloth, &stretch_c, &bend_c),
         stretch_c,
         bend_c,
     }
 }
 
-/// Adds the force of one spring, active only when `active(len, rest)`; damping acts along the
-/// spring while it is active.
-#[inline]
-fn spring_force(cloth: &mut Cloth, s: &Spring, k: f32, c: f32, tension: bool) {
-    let (i, j) = (s.i as usize, s.j as usize);
-    let d = cloth.pos[j] - cloth.pos[i];
-    let len = d.length();
-    let active = if tension {
-        len > s.rest_m
-    } else {
-        len < s.rest_m
-    };
-    if !active || len <= 1e-12 {
-        return;
-    }
-    let dir = d / len;
-    let rel_v = (cloth.vel[j] - cloth.vel[i]).dot(dir);
-    let f = (k * (len - s.rest_m) + c * rel_v) * dir;
-    cloth.force[i] += f;
-    cloth.force[j] -= f;
-}
+/// The straightforward serial solver, kept verbatim for side-by-side measurement and as the
+/// oracle of the optimised one: forces scattered spring by spring, then integrated.
+pub mod reference {
+    use super::super::{Cloth, Spring};
+    use super::StepPlan;
+    use crate::params::SimParams;
+    use glam::Vec3;
 
-/// Computes every force on every particle into `cloth.force` (newtons).
-/// `gravity_scale` eases gravity in (0..1).
-pub fn accumulate_forces(cloth: &mut Cloth, p: &SimParams, plan: &StepPlan, gravity_scale: f32) {
-    let g = Vec3::new(0.0, -p.gravity_m_per_s2 * gravity_scale, 0.0);
-    for i in 0..cloth.len() {
-        cloth.force[i] = cloth.mass[i] * (g - p.air_drag_per_s * cloth.vel[i]);
-    }
-    let stretch = std::mem::take(&mut cloth.stretch);
-    for (s, &c) in stretch.iter().zip(&plan.stretch_c) {
-        spring_force(cloth, s, p.stretch_stiffness_n_per_m, c, true);
-    }
-    cloth.stretch = stretch;
-    let bend = std::mem::take(&mut cloth.bend);
-    for (s, &c) in bend.iter().zip(&plan.bend_c) {
-        spring_force(cloth, s, p.bend_stiffness_n_per_m, c, false);
-    }
-    cloth.bend = bend;
-    for k in 0..cloth.seams.len() {
-        let [i, j] = cloth.seams[k];
-        let (i, j) = (i as usize, j as usize);
+    /// Adds the force of one spring, active only when `active(len, rest)`; damping acts along the
+    /// spring while it is active.
+    #[inline]
+    fn spring_force(cloth: &mut Cloth, s: &Spring, k: f32, c: f32, tension: bool) {
+        let (i, j) = (s.i as usize, s.j as usize);
         let d = cloth.pos[j] - cloth.pos[i];
-        let f = (p.seam_stiffness_n_per_m * d).clamp_length_max(p.seam_max_force_n);
+        let len = d.length();
+        let active = if tension {
+            len > s.rest_m
+        } else {
+            len < s.rest_m
+        };
+        if !active || len <= 1e-12 {
+            return;
+        }
+        let dir = d / len;
+        let rel_v = (cloth.vel[j] - cloth.vel[i]).dot(dir);
+        let f = (k * (len - s.rest_m) + c * rel_v) * dir;
         cloth.force[i] += f;
         cloth.force[j] -= f;
     }
+
+    /// Computes every force on every particle into `cloth.force` (newtons).
+    /// `gravity_scale` eases gravity in (0..1).
+    pub fn accumulate_forces_reference(
+        cloth: &mut Cloth,
+        p: &SimParams,
+        plan: &StepPlan,
+        gravity_scale: f32,
+    ) {
+        let g = Vec3::new(0.0, -p.gravity_m_per_s2 * gravity_scale, 0.0);
+        for i in 0..cloth.len() {
+            cloth.force[i] = cloth.mass[i] * (g - p.air_drag_per_s * cloth.vel[i]);
+        }
+        let stretch = std::mem::take(&mut cloth.stretch);
+        for (s, &c) in stretch.iter().zip(&plan.stretch_c) {
+            spring_force(cloth, s, p.stretch_stiffness_n_per_m, c, true);
+        }
+        cloth.stretch = stretch;
+        let bend = std::mem::take(&mut cloth.bend);
+        for (s, &c) in bend.iter().zip(&plan.bend_c) {
+            spring_force(cloth, s, p.bend_stiffness_n_per_m, c, false);
+        }
+        cloth.bend = bend;
+        for k in 0..cloth.seams.len() {
+            let [i, j] = cloth.seams[k];
+            let (i, j) = (i as usize, j as usize);
+            let d = cloth.pos[j] - cloth.pos[i];
+            let f = (p.seam_stiffness_n_per_m * d).clamp_length_max(p.seam_max_force_n);
+            cloth.force[i] += f;
+            cloth.force[j] -= f;
+        }
+    }
+
+    /// One symplectic Euler step, Eq. (1): `v += h F/m`, `P' = P`, `P += h v`. Pinned particles
+    /// keep their position and get zero velocity.
+    pub fn integrate_reference(cloth: &mut Cloth, dt_s: f32) {
+        for i in 0..cloth.len() {
+            cloth.prev[i] = cloth.pos[i];
+            if cloth.pinned[i] {
+                cloth.vel[i] = Vec3::ZERO;
+                continue;
+            }
+            cloth.vel[i] += dt_s / cloth.mass[i] * cloth.force[i];
+            cloth.pos[i] += dt_s * cloth.vel[i];
+        }
+    }
+}
+
+/// Particles (or springs) per parallel work item: large enough that rayon's scheduling is
+/// noise, small enough that two threads share the work evenly on a 10k-particle garment.
+const CHUNK: usize = 1024;
+
+/// Force of one spring on its first end (the second gets the opposite), active only in
+/// tension (`tension`) or only in compression; damping acts along the spring while it is
+/// active. The same float operations as the reference's scatter, so the results are equal.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn spring_pair_force(
+    pi: Vec3,
+    pj: Vec3,
+    vi: Vec3,
+    vj: Vec3,
+    rest_m: f32,
+    k: f32,
+    c: f32,
+    tension: bool,
+) -> Vec3 {
+    let d = pj - pi;
+    let len = d.length();
+    let active = if tension { len > rest_m } else { len < rest_m };
+    if !active || len <= 1e-12 {
+        return Vec3::ZERO;
+    }
+    let dir = d / len;
+    let rel_v = (vj - vi).dot(dir);
+    (k * (len - rest_m) + c * rel_v) * dir
+}
+
+/// Fills `out[s]` with the force of spring `rows[s]` on its first end. With `asleep`, springs
+/// whose two ends both sleep keep their last value (their ends have not moved since).
+fn spring_rows_pass(
+    rows: &[SpringRow],
+    out: &mut [Vec3],
+    pos: &[Vec3],
+    vel: &[Vec3],
+    k: f32,
+    tension: bool,
+    asleep: Option<&[bool]>,
+) {
+    out.par_chunks_mut(CHUNK)
+        .zip(rows.par_chunks(CHUNK))
+        .for_each(|(out, rows)| {
+            for (f, r) in out.iter_mut().zip(rows) {
+                let (i, j) = (r.i as usize, r.j as usize);
+                if let Some(a) = asleep {
+                    if a[i] && a[j] {
+                        continue;
+                    }
+                }
+                *f = spring_pair_force(pos[i], pos[j], vel[i], vel[j], r.rest_m, k, r.c, tension);
+            }
+        });
+}
+
+/// Every spring's force on its first end, into `cloth.spring_force` (stretch, bend, seams).
+fn spring_pass(cloth: &mut Cloth, p: &SimParams, layout: &ForceLayout, asleep: Option<&[bool]>) {
+    let total = layout.springs();
+    if cloth.spring_force.len() != total {
+        cloth.spring_force = vec![Vec3::ZERO; total];
+    }
+    let (ns, nb) = (layout.stretch.len(), layout.bend.len());
+    let (sf_stretch, rest) = cloth.spring_force.split_at_mut(ns);
+    let (sf_bend, sf_seam) = rest.split_at_mut(nb);
+    let (pos, vel) = (&cloth.pos[..], &cloth.vel[..]);
+    spring_rows_pass(
+        &layout.stretch,
+        sf_stretch,
+        pos,
+        vel,
+        p.stretch_stiffness_n_per_m,
+        true,
+        asleep,
+    );
+    spring_rows_pass(
+        &layout.bend,
+        sf_bend,
+        pos,
+        vel,
+        p.bend_stiffness_n_per_m,
+        false,
+        asleep,
+    );
+    let (ks, fmax) = (p.seam_stiffness_n_per_m, p.seam_max_force_n);
+    for (f, &[i, j]) in sf_seam.iter_mut().zip(&layout.seams) {
+        let d = pos[j as usize] - pos[i as usize];
+        *f = (ks * d).clamp_length_max(fmax);
+    }
+}
+
+/// The net force on particle `i`: gravity and drag, then its springs in ascending order.
+#[inline(always)]
+fn gather_one(
+    layout: &ForceLayout,
+    sf: &[Vec3],
+    i: usize,
+    m: f32,
+    v: Vec3,
+    g: Vec3,
+    drag: f32,
+) -> Vec3 {
+    let mut f = m * (g - drag * v);
+    let (a, b) = (layout.offsets[i] as usize, layout.offsets[i + 1] as usize);
+    for &e in &layout.incident[a..b] {
+        let s = sf[(e & !J_END) as usize];
+        if e & J_END == 0 {
+            f += s;
+        } else {
+            f -= s;
+        }
+    }
+    f
+}
+
+/// Computes every force on every particle into `cloth.force` (newtons), `gravity_scale` easing
+/// gravity in (0..1). Optimised: per-spring forces in parallel, then a per-particle gather over
+/// the plan's [`ForceLayout`] in a fixed order, so the result is bit-identical to
+/// [`reference::accumulate_forces_reference`] whatever the thread count. Falls back to the
+/// reference when the plan was built for other springs.
+pub fn accumulate_forces(cloth: &mut Cloth, p: &SimParams, plan: &StepPlan, gravity_scale: f32) {
+    let layout = &plan.layout;
+    if !layout.matches(cloth) {
+        return reference::accumulate_forces_reference(cloth, p, plan, gravity_scale);
+    }
+    spring_pass(cloth, p, layout, None);
+    let g = Vec3::new(0.0, -p.gravity_m_per_s2 * gravity_scale, 0.0);
+    let drag = p.air_drag_per_s;
+    let (sf, mass, vel) = (&cloth.spring_force[..], &cloth.mass[..], &cloth.vel[..]);
+    cloth
+        .force
+        .par_chunks_mut(CHUNK)
+        .enumerate()
+        .for_each(|(ci, out)| {
+            let base = ci * CHUNK;
+            for (k, f) in out.iter_mut().enumerate() {
+                let i = base + k;
+                *f = gather_one(layout, sf, i, mass[i], vel[i], g, drag);
+            }
+        });
 }
 
 /// One symplectic Euler step, Eq. (1): `v += h F/m`, `P' = P`, `P += h v`. Pinned particles
-/// keep their position and get zero velocity.
+/// keep their position and get zero velocity. Parallel over particles; the same operations as
+/// [`reference::integrate_reference`].
 pub fn integrate(cloth: &mut Cloth, dt_s: f32) {
-    for i in 0..cloth.len() {
-        cloth.prev[i] = cloth.pos[i];
-        if cloth.pinned[i] {
-            cloth.vel[i] = Vec3::ZERO;
-            continue;
-        }
-        cloth.vel[i] += dt_s / cloth.mass[i] * cloth.force[i];
-        cloth.pos[i] += dt_s * cloth.vel[i];
+    let (mass, pinned, force) = (&cloth.mass[..], &cloth.pinned[..], &cloth.force[..]);
+    cloth
+        .pos
+        .par_chunks_mut(CHUNK)
+        .zip(cloth.prev.par_chunks_mut(CHUNK))
+        .zip(cloth.vel.par_chunks_mut(CHUNK))
+        .enumerate()
+        .for_each(|(ci, ((pos, prev), vel))| {
+            let base = ci * CHUNK;
+            for k in 0..pos.len() {
+                let i = base + k;
+                prev[k] = pos[k];
+                if pinned[i] {
+                    vel[k] = Vec3::ZERO;
+                    continue;
+                }
+                vel[k] += dt_s / mass[i] * force[i];
+                pos[k] += dt_s * vel[k];
+            }
+        });
+}
+
+/// Forces and one integration step fused into two parallel passes (springs, then a gather that
+/// integrates each particle as soon as its force is summed): the same result as
+/// [`accumulate_forces`] then [`integrate`]. With `asleep`, sleeping particles are not moved
+/// (`P' = P`, zero velocity) and springs between two sleeping particles are not recomputed;
+/// their net force is still gathered when `sleeping_forces` is set (the wake test reads it),
+/// and left as it was otherwise.
+pub fn advance(
+    cloth: &mut Cloth,
+    p: &SimParams,
+    plan: &StepPlan,
+    gravity_scale: f32,
+    asleep: Option<&[bool]>,
+    sleeping_forces: bool,
+) {
+    let layout = &plan.layout;
+    let dt_s = plan.dt_s;
+    if !layout.matches(cloth) || asleep.is_some_and(|a| a.len() != cloth.len()) {
+        reference::accumulate_forces_reference(cloth, p, plan, gravity_scale);
+        return reference::integrate_reference(cloth, dt_s);
     }
+    spring_pass(cloth, p, layout, asleep);
+    let g = Vec3::new(0.0, -p.gravity_m_per_s2 * gravity_scale, 0.0);
+    let drag = p.air_drag_per_s;
+    let (sf, mass, pinned) = (&cloth.spring_force[..], &cloth.mass[..], &cloth.pinned[..]);
+    cloth
+        .pos
+        .par_chunks_mut(CHUNK)
+        .zip(cloth.prev.par_chunks_mut(CHUNK))
+        .zip(cloth.vel.par_chunks_mut(CHUNK))
+        .zip(cloth.force.par_chunks_mut(CHUNK))
+        .enumerate()
+        .for_each(|(ci, (((pos, prev), vel), force))| {
+            let base = ci * CHUNK;
+            for k in 0..pos.len() {
+                let i = base + k;
+                if asleep.is_some_and(|a| a[i]) {
+                    if sleeping_forces {
+                        force[k] = gather_one(layout, sf, i, mass[i], vel[k], g, drag);
+                    }
+                    prev[k] = pos[k];
+                    vel[k] = Vec3::ZERO;
+                    continue;
+                }
+                let f = gather_one(layout, sf, i, mass[i], vel[k], g, drag);
+                force[k] = f;
+                prev[k] = pos[k];
+                if pinned[i] {
+                    vel[k] = Vec3::ZERO;
+                    continue;
+                }
+                vel[k] += dt_s / mass[i] * f;
+                pos[k] += dt_s * vel[k];
+            }
+        });
 }
 
 #[cfg(test)]
@@ -286,6 +529,81 @@ mod tests {
             }
         }
         Cloth::from_mesh(pos, tris, 0.15)
+    }
+
+    /// A crumpled, moving grid with seams: every spring kind active or inactive somewhere.
+    fn busy_grid(n: usize) -> (Cloth, SimParams) {
+        let mut c = grid(n, 0.01);
+        for (i, q) in c.pos.iter_mut().enumerate() {
+            let h = (i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40;
+            let a = (h % 1000) as f32 / 1000.0 - 0.5;
+            *q = Vec3::new(q.x * (1.0 + 0.1 * a), 0.004 * a, q.z * (1.0 - 0.08 * a));
+        }
+        for (i, v) in c.vel.iter_mut().enumerate() {
+            let a = ((i * 7919) % 101) as f32 / 101.0 - 0.5;
+            *v = Vec3::new(a, -0.5 * a, 0.25 * a);
+        }
+        let m = n as u32;
+        c.seams = (0..m).map(|k| [k, (m - 1) * m + k]).collect();
+        c.pinned[3] = true;
+        (c, SimParams::default())
+    }
+
+    #[test]
+    fn optimised_forces_and_step_equal_the_reference_and_do_not_depend_on_threads() {
+        let (c0, p) = busy_grid(40);
+        let plan = stable_step(&c0, &p);
+        let mut r = c0.clone();
+        reference::accumulate_forces_reference(&mut r, &p, &plan, 0.7);
+        let mut o = c0.clone();
+        accumulate_forces(&mut o, &p, &plan, 0.7);
+        assert_eq!(r.force, o.force, "gather in the scatter's order is exact");
+        let scale = r.force.iter().map(|f| f.length()).fold(0.0f32, f32::max);
+        assert!(scale > 0.0);
+        reference::integrate_reference(&mut r, plan.dt_s);
+        integrate(&mut o, plan.dt_s);
+        assert_eq!((&r.pos, &r.vel, &r.prev), (&o.pos, &o.vel, &o.prev));
+        // fused, on 1 and 2 threads, 30 steps
+        let run = |threads: usize| {
+            let mut c = c0.clone();
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool");
+            pool.install(|| {
+                for _ in 0..30 {
+                    advance(&mut c, &p, &plan, 0.7, None, false);
+                }
+            });
+            c
+        };
+        let (a, b) = (run(1), run(2));
+        assert_eq!((&a.pos, &a.vel), (&b.pos, &b.vel), "1 vs 2 threads");
+        let mut r = c0.clone();
+        for _ in 0..30 {
+            reference::accumulate_forces_reference(&mut r, &p, &plan, 0.7);
+            reference::integrate_reference(&mut r, plan.dt_s);
+        }
+        let err = r
+            .pos
+            .iter()
+            .zip(&a.pos)
+            .map(|(x, y)| x.distance(*y))
+            .fold(0.0f32, f32::max);
+        assert!(err <= 1e-6, "fused drifted {err} m from the reference");
+    }
+
+    #[test]
+    fn a_stale_plan_falls_back_to_the_reference() {
+        let (c0, p) = busy_grid(12);
+        let plan = stable_step(&c0, &p);
+        let mut c = c0.clone();
+        c.seams.pop();
+        assert!(!plan.layout.matches(&c));
+        let mut r = c.clone();
+        accumulate_forces(&mut c, &p, &plan, 1.0);
+        reference::accumulate_forces_reference(&mut r, &p, &plan, 1.0);
+        assert_eq!(c.force, r.force);
     }
 
     #[test]
