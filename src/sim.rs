@@ -236,7 +236,12 @@ impl Simulation {
     fn step_frame_xpbd(&mut self) -> FrameStats {
         use crate::cloth::xpbd;
         let p = &self.params;
-        let n = p.xpbd_substeps.max(1);
+        // the divergence guard halves the step by doubling the substeps
+        let n = p
+            .xpbd_substeps
+            .max(1)
+            .saturating_mul(1u32 << self.guard_halvings().min(16))
+            .min(crate::cloth::step::MAX_SUBSTEPS);
         let h = p.frame_dt_s / n as f32;
         let mut fs = FrameStats {
             substeps: n,
