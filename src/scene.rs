@@ -120,24 +120,28 @@ impl Scene {
     }
 }
 
-/// Builds the cloth for `garment` around `body`.
+/// Builds the cloth for `garment` around `body`, its particles in spatial (Morton) order.
 pub fn build_cloth(
     garment: &GarmentSpec,
     body: &TriMesh,
     params: &SimParams,
 ) -> anyhow::Result<(Cloth, Option<crate::sim::WeldFn>)> {
-    match garment {
-        GarmentSpec::Sheet { particles } => Ok((
+    let (mut cloth, weld) = match garment {
+        GarmentSpec::Sheet { particles } => (
             crate::cloth::sheet::sheet_cloth(&body.aabb(), *particles, params),
             None,
-        )),
+        ),
         GarmentSpec::Pattern(path) => {
             let g = crate::garment::load_garment_on(path, body, params)?;
             let mut cloth = crate::garment::sew::garment_to_cloth(&g, params);
             let weld: crate::sim::WeldFn = crate::garment::sew::weld_close_seams;
             // seams pre-closed on the body are sewn before the first step
             weld(&mut cloth, params);
-            Ok((cloth, Some(weld)))
+            (cloth, Some(weld))
         }
-    }
+    };
+    // particles near in space near in memory (the solver's and the collision's caches); the
+    // garment itself is dropped here, so nothing else holds the old particle numbers
+    cloth.reorder_spatially();
+    Ok((cloth, weld))
 }

@@ -3,6 +3,7 @@
 //! with the step chosen from the explicit stability bound.
 
 pub mod layout;
+pub mod order;
 pub mod sheet;
 pub mod springs;
 pub mod step;
