@@ -88,6 +88,10 @@ pub struct SimParams {
     pub weld_distance_m: f32,
     /// Seconds over which gravity is eased in from zero (draping tools sew first). Default: 0.5.
     pub gravity_ease_s: f32,
+    /// Sleeping: a particle whose displacement per frame, and its neighbours', stays under this
+    /// speed × frame time for a while stops being stepped until the force on it changes;
+    /// metres per second, 0 turns sleeping off (0..1). Default: 0.005.
+    pub sleep_speed_m_per_s: f32,
 }
 
 impl Default for SimParams {
@@ -113,6 +117,7 @@ impl Default for SimParams {
             seam_max_force_n: 0.02,
             weld_distance_m: 0.004,
             gravity_ease_s: 0.5,
+            sleep_speed_m_per_s: 0.005,
         }
     }
 }
@@ -183,6 +188,7 @@ impl SimParams {
         range("seam_max_force_n", self.seam_max_force_n, 0.0, 100.0)?;
         range("weld_distance_m", self.weld_distance_m, 0.0, 0.05)?;
         range("gravity_ease_s", self.gravity_ease_s, 0.0, 10.0)?;
+        range("sleep_speed_m_per_s", self.sleep_speed_m_per_s, 0.0, 1.0)?;
         Ok(())
     }
 
@@ -227,6 +233,7 @@ impl SimParams {
             seam_max_force_n: c(self.seam_max_force_n, d.seam_max_force_n, 0.0, 100.0),
             weld_distance_m: c(self.weld_distance_m, d.weld_distance_m, 0.0, 0.05),
             gravity_ease_s: c(self.gravity_ease_s, d.gravity_ease_s, 0.0, 10.0),
+            sleep_speed_m_per_s: c(self.sleep_speed_m_per_s, d.sleep_speed_m_per_s, 0.0, 1.0),
         }
     }
 }

@@ -1,6 +1,7 @@
 //! The simulation loop: integrate the cloth, then collide every particle against the body maps,
 //! once per integration step; keeps per-stage timers for the UI and the reports.
 
+use crate::cloth::sleep::SleepState;
 use crate::cloth::{step, Cloth, StepPlan};
 use crate::collide::{collide_particles, BodyMaps, CollisionStats};
 use crate::params::SimParams;
@@ -26,6 +27,8 @@ pub struct FrameStats {
     pub particles_in_contact: usize,
     /// Seam pairs welded this frame.
     pub welded: usize,
+    /// Particles asleep at the end of the frame (`SimParams::sleep_speed_m_per_s`).
+    pub asleep: usize,
 }
 
 /// Running totals over all frames.
@@ -66,6 +69,8 @@ pub struct Simulation {
     pub totals: Totals,
     /// Optional welding of close seam pairs (set by garment loading).
     pub weld: Option<WeldFn>,
+    /// Which particles sleep (see `cloth::sleep`).
+    sleep: SleepState,
 }
 
 impl Simulation {
@@ -83,6 +88,7 @@ impl Simulation {
             time_s: 0.0,
             totals: Totals::default(),
             weld: None,
+            sleep: SleepState::default(),
         }
     }
 
@@ -99,6 +105,7 @@ impl Simulation {
         if params != self.params {
             self.params = params;
             self.plan_dirty = true;
+            self.sleep.wake_all();
         }
     }
 
@@ -110,6 +117,20 @@ impl Simulation {
     /// Swaps in freshly baked maps.
     pub fn set_maps(&mut self, maps: BodyMaps) {
         self.maps = maps;
+        self.sleep.wake_all();
+    }
+
+    /// True when sleeping is on and every particle sleeps: the cloth is at rest and
+    /// [`Simulation::step_frame`] only advances the clock.
+    pub fn at_rest(&self) -> bool {
+        self.params.sleep_speed_m_per_s > 0.0
+            && self.sleep.all_asleep()
+            && self.cloth.pin_until_s.iter().all(|&t| t <= 0.0)
+    }
+
+    /// Particles asleep now.
+    pub fn sleeping_particles(&self) -> usize {
+        self.sleep.sleeping
     }
 
     /// The current step plan (step size, substeps).
@@ -134,10 +155,22 @@ impl Simulation {
         self.time_s = 0.0;
         self.totals = Totals::default();
         self.plan_dirty = true;
+        self.sleep.wake_all();
     }
 
     /// Simulates one frame (`frame_dt_s`): substeps of forces, Eq. (1), collision, Eq. (5).
     pub fn step_frame(&mut self) -> FrameStats {
+        if self.at_rest() {
+            // a cloth at rest stays so until something changes (parameters, maps, reset)
+            self.time_s += self.params.frame_dt_s as f64;
+            self.totals.frames += 1;
+            return FrameStats {
+                dt_s: self.plan.dt_s,
+                particles_in_contact: self.cloth.in_contact.iter().filter(|&&c| c).count(),
+                asleep: self.sleep.sleeping,
+                ..Default::default()
+            };
+        }
         self.replan();
         let p = &self.params;
         let mut fs = FrameStats {
@@ -145,19 +178,31 @@ impl Simulation {
             dt_s: self.plan.dt_s,
             ..Default::default()
         };
-        self.cloth.in_contact.iter_mut().for_each(|c| *c = false);
-        if !self.cloth.pin_until_s.is_empty() {
-            self.cloth.release_pins(self.time_s);
+        let sleeping = p.sleep_speed_m_per_s > 0.0;
+        if !self.cloth.pin_until_s.is_empty() && self.cloth.release_pins(self.time_s) > 0 {
+            self.sleep.wake_all();
         }
+        // sleeping particles keep their contact flag; they are neither moved nor collided
+        let mut skip = Vec::new();
+        if sleeping {
+            self.sleep.begin_frame(&self.cloth);
+            let (c, a) = (&mut self.cloth, &self.sleep.asleep);
+            c.in_contact.iter_mut().zip(a).for_each(|(f, &s)| *f &= s);
+            skip = c.pinned.iter().zip(a).map(|(&p, &s)| p || s).collect();
+        } else {
+            self.cloth.in_contact.iter_mut().for_each(|c| *c = false);
+        }
+        let asleep = sleeping.then_some(&self.sleep.asleep[..]);
         let mut t = self.time_s;
-        for _ in 0..self.plan.substeps {
+        for k in 0..self.plan.substeps {
             let ease = if p.gravity_ease_s > 0.0 {
                 (t / p.gravity_ease_s as f64).min(1.0) as f32
             } else {
                 1.0
             };
             let t0 = Instant::now();
-            step::advance(&mut self.cloth, p, &self.plan, ease, None, false);
+            let last = k + 1 == self.plan.substeps;
+            step::advance(&mut self.cloth, p, &self.plan, ease, asleep, last);
             let t1 = Instant::now();
             let c = &mut self.cloth;
             let CollisionStats {
@@ -172,7 +217,7 @@ impl Simulation {
                 &c.prev,
                 &mut c.pos,
                 &mut c.vel,
-                &c.pinned,
+                if sleeping { &skip } else { &c.pinned },
                 &mut c.in_contact,
             );
             let t2 = Instant::now();
@@ -182,10 +227,22 @@ impl Simulation {
             fs.degenerate += degenerate;
             t += self.plan.dt_s as f64;
         }
+        if sleeping {
+            let p = &self.params;
+            self.sleep.end_frame(
+                &mut self.cloth,
+                &self.plan.layout,
+                p.sleep_speed_m_per_s,
+                p.frame_dt_s,
+                p.gravity_m_per_s2,
+            );
+            fs.asleep = self.sleep.sleeping;
+        }
         if let Some(weld) = self.weld {
             fs.welded = weld(&mut self.cloth, &self.params);
             if fs.welded > 0 {
                 self.plan_dirty = true;
+                self.sleep.wake_all();
             }
         }
         fs.particles_in_contact = self.cloth.in_contact.iter().filter(|&&c| c).count();

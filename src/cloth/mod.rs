@@ -5,6 +5,7 @@
 pub mod layout;
 pub mod order;
 pub mod sheet;
+pub mod sleep;
 pub mod springs;
 pub mod step;
 
