@@ -131,6 +131,10 @@ pub struct SimParams {
     /// XPBD substeps per frame (1..=1000), one constraint iteration each; only read when
     /// `integrator` is XPBD. Default: 10.
     pub xpbd_substeps: u32,
+    /// Sleeping: a particle whose displacement per frame, and its neighbours', stays under this
+    /// speed × frame time for a while stops being stepped until the force on it changes;
+    /// metres per second, 0 turns sleeping off (0..1). Default: 0.005.
+    pub sleep_speed_m_per_s: f32,
 }
 
 impl Default for SimParams {
@@ -158,6 +162,7 @@ impl Default for SimParams {
             gravity_ease_s: 0.5,
             integrator: Integrator::ExplicitEuler,
             xpbd_substeps: 10,
+            sleep_speed_m_per_s: 0.005,
         }
     }
 }
@@ -236,6 +241,7 @@ impl SimParams {
                 reason: format!("must be in [{lo}, {hi}] substeps per frame"),
             });
         }
+        range("sleep_speed_m_per_s", self.sleep_speed_m_per_s, 0.0, 1.0)?;
         Ok(())
     }
 
@@ -284,6 +290,7 @@ impl SimParams {
             xpbd_substeps: self
                 .xpbd_substeps
                 .clamp(XPBD_SUBSTEPS_RANGE.0, XPBD_SUBSTEPS_RANGE.1),
+            sleep_speed_m_per_s: c(self.sleep_speed_m_per_s, d.sleep_speed_m_per_s, 0.0, 1.0),
         }
     }
 }

@@ -4,7 +4,9 @@
 //! (XPBD with small steps) behind the same springs.
 
 pub mod layout;
+pub mod order;
 pub mod sheet;
+pub mod sleep;
 pub mod springs;
 pub mod step;
 pub mod xpbd;

@@ -235,6 +235,9 @@ impl Simulation {
             self.guard.clean_frames = 0;
             self.guard.stopped = None;
         }
+        if self.at_rest() {
+            return self.rest_frame();
+        }
         self.replan();
         if let Some(fault) = self.guard.stopped {
             return FrameStats {
