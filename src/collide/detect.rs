@@ -101,23 +101,23 @@ fn penetration(maps: &BodyMaps, side: Side, i: Vec3) -> Option<(f32, f32)> {
 }
 
 /// Bisection steps of the fallback push-out search (1/1024 of its range).
-const BISECTIONS: usize = 10;
+pub(super) const BISECTIONS: usize = 10;
 /// Regula-falsi steps that locate a crossing inside a pixel (exact on a planar patch).
-const REFINE_STEPS: usize = 3;
+pub(super) const REFINE_STEPS: usize = 3;
 
 /// Upper bound on recorded crossings per side (more are ignored; the first ones matter).
-const MAX_CANDIDATES: usize = 8;
+pub(super) const MAX_CANDIDATES: usize = 8;
 
 /// A crossing found by the walk: segment parameter and the pixel entered.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Candidate {
-    t: f32,
-    px: i32,
-    py: i32,
+pub(super) struct Candidate {
+    pub(super) t: f32,
+    pub(super) px: i32,
+    pub(super) py: i32,
 }
 
 /// Clips the 2D segment `a + t (b - a)`, t ∈ [0, 1], to the square [0, n]²; returns [t0, t1].
-fn clip_to_window(a: Vec2, b: Vec2, n: f32) -> Option<(f32, f32)> {
+pub(super) fn clip_to_window(a: Vec2, b: Vec2, n: f32) -> Option<(f32, f32)> {
     let d = b - a;
     let (mut t0, mut t1) = (0.0f32, 1.0f32);
     for (p, q) in [(-d.x, a.x), (d.x, n - a.x), (-d.y, a.y), (d.y, n - a.y)] {

@@ -1,9 +1,11 @@
 //! Image-space collision between cloth particles and the body (paper §2).
 
 pub mod detect;
+mod fast;
 pub mod frame;
 pub mod maps;
 pub mod preview;
+pub mod reference;
 pub mod response;
 
 pub use detect::{detect, is_inside, Contact, ContactKind, Detection};
@@ -12,6 +14,7 @@ pub use maps::BodyMaps;
 
 use crate::params::CollisionMode;
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// Counters of one collision pass.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -22,11 +25,20 @@ pub struct CollisionStats {
     pub degenerate: usize,
 }
 
+/// Particles per parallel work item: large enough that the per-chunk overhead is small, small
+/// enough that two threads balance on a 20k-particle garment.
+const CHUNK: usize = 1024;
+
 /// Runs detection and response (Eq. 4, §2.4, Eq. 5) on every free particle. With `slide`
 /// (continuous mode only) the particle keeps the tangential part of its remaining motion, see
 /// [`response::slide`].
 /// `prev` holds P' (positions before the step), `pos`/`vel` the predicted state, updated in
 /// place. `in_contact[i]` is set when particle `i` collided in this pass.
+///
+/// Runs in parallel on the current rayon pool, in chunks of particles; every particle's answer
+/// depends only on its own state and the maps, so the result is bit-identical whatever the
+/// thread count, and bit-identical to the straightforward
+/// [`reference::collide_particles_reference`] (see [`fast`] for what differs in the code).
 #[allow(clippy::too_many_arguments)]
 pub fn collide_particles(
     maps: &BodyMaps,
@@ -40,42 +52,58 @@ pub fn collide_particles(
     pinned: &[bool],
     in_contact: &mut [bool],
 ) -> CollisionStats {
-    let mut stats = CollisionStats::default();
-    let bbox = maps.frame.aabb();
-    for i in 0..pos.len() {
-        if pinned[i] || !bbox.contains(pos[i]) {
-            continue;
+    let n = pos.len();
+    assert!(
+        prev.len() == n && vel.len() == n && pinned.len() == n && in_contact.len() == n,
+        "collide_particles: prev/pos/vel/pinned/in_contact lengths differ"
+    );
+    let look = fast::Lookup::new(maps);
+    let chunk = |start: usize, pos: &mut [Vec3], vel: &mut [Vec3], contact: &mut [bool]| {
+        let mut stats = CollisionStats::default();
+        let prev = &prev[start..start + pos.len()];
+        let pinned = &pinned[start..start + pos.len()];
+        // pass 1: Eq. (4) for every particle of the chunk (independent reads that overlap)
+        let mut inside = [false; CHUNK];
+        for (i, flag) in inside.iter_mut().enumerate().take(pos.len()) {
+            *flag = !pinned[i] && look.in_box(pos[i]) && look.inside_in_box(pos[i]);
         }
-        if let Detection::Inside(mut c) = detect(maps, mode, prev[i], pos[i]) {
-            // A swept contact means the particle moved into the body; a normal that says it
-            // moved out (Vassilev's front/back choice on a body whose box centre is not its
-            // middle, or a silhouette pixel) would let Eq. (5) keep the inward velocity step
-            // after step while the position is held: use the reverse motion instead.
-            let motion = pos[i] - prev[i];
-            if c.kind != ContactKind::NearestZ
-                && motion.dot(c.normal) >= 0.0
-                && motion.length_squared() > 0.0
-            {
-                c.normal = -motion.normalize();
+        // pass 2: contact and response for the particles found inside
+        for i in 0..pos.len() {
+            if !inside[i] {
+                continue;
             }
-            if slide && mode == CollisionMode::Continuous {
-                let (q, stuck) = response::slide(maps, c.point, pos[i], c.normal, friction);
-                pos[i] = q;
-                vel[i] = if stuck {
-                    response::stick(vel[i], c.normal, restitution)
-                } else {
-                    response::respond(vel[i], c.normal, friction, restitution)
-                };
-            } else {
-                pos[i] = c.point;
-                vel[i] = response::respond(vel[i], c.normal, friction, restitution);
-            }
-            in_contact[i] = true;
+            let degenerate = look.collide_inside(
+                mode,
+                friction,
+                restitution,
+                slide,
+                prev[i],
+                &mut pos[i],
+                &mut vel[i],
+            );
+            contact[i] = true;
             stats.contacts += 1;
-            if c.kind == ContactKind::NearestZ {
-                stats.degenerate += 1;
-            }
+            stats.degenerate += degenerate as usize;
         }
+        stats
+    };
+    let add = |a: CollisionStats, b: CollisionStats| CollisionStats {
+        contacts: a.contacts + b.contacts,
+        degenerate: a.degenerate + b.degenerate,
+    };
+    if n <= CHUNK || rayon::current_num_threads() == 1 {
+        return pos
+            .chunks_mut(CHUNK)
+            .zip(vel.chunks_mut(CHUNK))
+            .zip(in_contact.chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(k, ((p, v), c))| chunk(k * CHUNK, p, v, c))
+            .fold(CollisionStats::default(), add);
     }
-    stats
+    pos.par_chunks_mut(CHUNK)
+        .zip(vel.par_chunks_mut(CHUNK))
+        .zip(in_contact.par_chunks_mut(CHUNK))
+        .enumerate()
+        .map(|(k, ((p, v), c))| chunk(k * CHUNK, p, v, c))
+        .reduce(CollisionStats::default, add)
 }
