@@ -82,9 +82,10 @@ pub type AreaFn = fn(&PerfConfig) -> anyhow::Result<Vec<PerfRow>>;
 /// The areas `tryon perf` knows, in run order, each with its measuring function. An area adds
 /// itself here with one line.
 pub const AREAS: &[(&str, AreaFn)] = &[
+    ("collide", super::perf_collide::run),
     ("cloth", super::perf_cloth::run),
-    ("drape", super::perf_drape::run),
     ("integrator", super::perf_integrator::run),
+    ("drape", super::perf_drape::run),
 ];
 
 /// Runs the selected areas and returns every row.
