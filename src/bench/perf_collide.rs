@@ -62,37 +62,65 @@ fn outcome(
     o
 }
 
-/// Median and minimum seconds of one pass over all of `snaps` with `f` (state reset before
-/// each timed repetition, outside the timing), after one untimed warm-up. The minimum is the
-/// figure least disturbed by other load on a shared machine.
+/// Particles per separately timed piece of a pass (see [`time_pass`]).
+const PIECE: usize = 4096;
+
+/// Median and robust seconds of one pass over all of `snaps` with `f` (state reset before each
+/// timed repetition, outside the timing), after one untimed warm-up. The pass is timed in pieces
+/// of [`PIECE`] particles (every particle is independent, so the pieces give the pass's exact
+/// result); the robust figure is the sum over pieces of each piece's fastest repetition, the
+/// figure least disturbed by other load on a shared machine (a piece is short enough to run
+/// between two preemptions).
 fn time_pass(
     reps: usize,
     snaps: &[Snapshot],
-    mut f: impl FnMut(&Snapshot, &mut [Vec3], &mut [Vec3], &mut [bool]),
+    mut f: impl FnMut(&[Vec3], &mut [Vec3], &mut [Vec3], &[bool], &mut [bool]),
 ) -> (f64, f64) {
     let mut bufs: Vec<(Vec<Vec3>, Vec<Vec3>, Vec<bool>)> = snaps
         .iter()
         .map(|s| (s.pos.clone(), s.vel.clone(), vec![false; s.pos.len()]))
         .collect();
-    let mut times = Vec::with_capacity(reps + 1);
+    let pieces: Vec<(usize, std::ops::Range<usize>)> = snaps
+        .iter()
+        .enumerate()
+        .flat_map(|(k, s)| {
+            (0..s.pos.len())
+                .step_by(PIECE)
+                .map(move |a| (k, a..(a + PIECE).min(s.pos.len())))
+        })
+        .collect();
+    let mut best = vec![f64::INFINITY; pieces.len()];
+    let mut totals = Vec::with_capacity(reps + 1);
     for r in 0..=reps.max(1) {
         for (s, b) in snaps.iter().zip(bufs.iter_mut()) {
             b.0.copy_from_slice(&s.pos);
             b.1.copy_from_slice(&s.vel);
             b.2.iter_mut().for_each(|c| *c = false);
         }
-        let t0 = Instant::now();
-        for (s, b) in snaps.iter().zip(bufs.iter_mut()) {
-            f(s, &mut b.0, &mut b.1, &mut b.2);
+        let mut total = 0.0;
+        for (j, (k, rg)) in pieces.iter().enumerate() {
+            let (s, b) = (&snaps[*k], &mut bufs[*k]);
+            let t0 = Instant::now();
+            f(
+                &s.prev[rg.clone()],
+                &mut b.0[rg.clone()],
+                &mut b.1[rg.clone()],
+                &s.pinned[rg.clone()],
+                &mut b.2[rg.clone()],
+            );
+            let t = t0.elapsed().as_secs_f64();
+            total += t;
+            if r > 0 {
+                best[j] = best[j].min(t);
+            }
         }
-        let t = t0.elapsed().as_secs_f64();
         std::hint::black_box(&bufs);
         if r > 0 {
-            times.push(t);
+            totals.push(total);
         }
     }
-    times.sort_unstable_by(f64::total_cmp);
-    (times[times.len() / 2], times[0])
+    totals.sort_unstable_by(f64::total_cmp);
+    (totals[totals.len() / 2], best.iter().sum())
 }
 
 /// `snap` with its particles reordered along a Morton curve of their front-map pixel (the
@@ -143,7 +171,7 @@ fn measure_case(
     p: &SimParams,
     snaps: &[Snapshot],
 ) -> anyhow::Result<Vec<PerfRow>> {
-    let reps = if cfg.quick { 9 } else { 41 };
+    let reps = if cfg.quick { 15 } else { 61 };
     let items: usize = snaps.iter().map(|s| s.pos.len()).sum();
     let free: usize = snaps
         .iter()
@@ -172,6 +200,8 @@ fn measure_case(
         100.0 * in_box as f64 / items.max(1) as f64
     );
     let mut rows = Vec::new();
+    // (variant, threads, robust ns per particle) for the ratios
+    let mut robust: Vec<(String, usize, f64)> = Vec::new();
     let row = |variant: &str, threads: usize, items: usize, median_s: f64, reps: usize| PerfRow {
         area: "collide".into(),
         case: case.into(),
@@ -186,17 +216,17 @@ fn measure_case(
     for mode in [CollisionMode::Continuous, CollisionMode::Discrete] {
         let want = outcome(collide_particles_reference, maps, mode, p, snaps);
         let timed = |f: CollideFn| {
-            time_pass(reps, snaps, |s, pos, vel, c| {
+            time_pass(reps, snaps, |prev, pos, vel, pinned, c| {
                 std::hint::black_box(f(
                     maps,
                     mode,
                     p.friction,
                     p.restitution,
                     p.slide,
-                    &s.prev,
+                    prev,
                     pos,
                     vel,
-                    &s.pinned,
+                    pinned,
                     c,
                 ));
             })
@@ -204,7 +234,8 @@ fn measure_case(
         let (reference_s, reference_min) = with_threads(1, || timed(collide_particles_reference))?;
         let name = mode.name();
         let mut r = row(&format!("{name} reference"), 1, items, reference_s, reps);
-        r.note = format!("min {:.1} ns", reference_min * 1e9 / items as f64);
+        robust.push((r.variant.clone(), 1, reference_min * 1e9 / items as f64));
+        r.note = format!("robust {:.1} ns", reference_min * 1e9 / items as f64);
         if mode == CollisionMode::Continuous {
             r.note = format!("{}; {frac}", r.note);
         }
@@ -217,9 +248,11 @@ fn measure_case(
                 )
             })?;
             let mut r = row(&format!("{name} optimised"), threads, items, s, reps);
+            robust.push((r.variant.clone(), threads, min * 1e9 / items as f64));
             r.note = format!(
-                "min {:.1} ns; {:.2}x the reference (median), {:.2}x (min); {}",
+                "robust {:.1} ns = {:.3e} particles/s; {:.2}x the reference (median), {:.2}x (robust); {}",
                 min * 1e9 / items as f64,
+                items as f64 / min.max(1e-12),
                 reference_s / s.max(1e-12),
                 reference_min / min.max(1e-12),
                 if got == want {
@@ -245,38 +278,41 @@ fn measure_case(
         .collect();
     let sub_items: usize = sub.iter().map(|s| s.pos.len()).sum();
     let exact_reps = if cfg.quick { 1 } else { 3 };
-    let (exact_s, _) = with_threads(1, || {
-        time_pass(exact_reps, &sub, |s, pos, vel, c| {
+    let (exact_s, exact_min) = with_threads(1, || {
+        time_pass(exact_reps, &sub, |prev, pos, vel, pinned, c| {
             std::hint::black_box(collide_exact(
                 exact,
                 false,
                 p.friction,
                 p.restitution,
-                &s.prev,
+                prev,
                 pos,
                 vel,
-                &s.pinned,
+                pinned,
                 c,
             ));
         })
     })?;
     let mut r = row("exact", 1, sub_items, exact_s, exact_reps);
-    let ns = |r: &PerfRow| r.ns_per_item();
     let find = |v: &str, t: usize| {
-        rows.iter()
-            .find(|r| r.variant == v && r.threads == t)
-            .map(ns)
+        robust
+            .iter()
+            .find(|r| r.0 == v && r.1 == t)
+            .map(|r| r.2)
             .unwrap_or(f64::NAN)
     };
-    let exact_ns = ns(&r);
+    let exact_ns = exact_min * 1e9 / sub_items.max(1) as f64;
     r.note = format!(
-        "first {sub_items} particles; exact ÷ continuous optimised: {:.0}x (1 thread), {:.0}x (2 threads); exact ÷ continuous reference {:.0}x",
+        "first {sub_items} particles of each step, robust {exact_ns:.0} ns; robust ratios exact ÷ continuous optimised: {:.0}x (1 thread), {:.0}x (2 threads); exact ÷ continuous reference {:.0}x",
         exact_ns / find("continuous optimised", 1),
         exact_ns / find("continuous optimised", 2),
         exact_ns / find("continuous reference", 1),
     );
     let ratio = format!(
-        "continuous ÷ discrete: reference {:.2}, optimised {:.2} (1 thread), {:.2} (2 threads)",
+        "{}; robust ratios continuous ÷ discrete: reference {:.2}, optimised {:.2} (1 thread), {:.2} (2 threads)",
+        rows.iter()
+            .find(|r| r.variant == "discrete reference")
+            .map_or(String::new(), |r| r.note.clone()),
         find("continuous reference", 1) / find("discrete reference", 1),
         find("continuous optimised", 1) / find("discrete optimised", 1),
         find("continuous optimised", 2) / find("discrete optimised", 2),

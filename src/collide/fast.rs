@@ -479,13 +479,13 @@ impl<'a> Lookup<'a> {
         }
     }
 
-    /// Eq. (4) for a particle already known to be in the body box, both sides read without a
-    /// branch between them (a `&` of two pure tests: the same answer as `&&`), so that the reads
-    /// of consecutive particles overlap.
+    /// Eq. (4) for a particle already known to be in the body box: the side whose camera is
+    /// nearer first (it rejects a particle in front of that side's surface, or over an empty
+    /// pixel, with one cell read), the other side only when needed.
     #[inline(always)]
     pub(crate) fn inside_in_box(&self, p: Vec3) -> bool {
-        let img = self.images(p);
-        self.inside_side(0, img[0]) & self.inside_side(1, img[1])
+        let a = self.first_side(p);
+        self.inside_side(a, self.image(p, a)) && self.inside_side(1 - a, self.image(p, 1 - a))
     }
 
     /// The contact of a particle known to be inside at `p` (`detect::detect`'s `Inside`).
