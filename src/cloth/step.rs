@@ -314,6 +314,51 @@ fn spring_pair_force(
     (k * (len - rest_m) + c * rel_v) * dir
 }
 
+/// Springs computed together: the arithmetic of a batch is written lane by lane over plain
+/// arrays so the compiler vectorises it (square roots and divisions included), with a select
+/// instead of a branch for the tension/compression test.
+const LANES: usize = 8;
+
+/// [`spring_pair_force`] for `LANES` springs at once, the same float operations lane by lane.
+#[inline(always)]
+fn spring_batch(
+    rows: &[SpringRow; LANES],
+    pos: &[Vec3],
+    vel: &[Vec3],
+    k: f32,
+    tension: bool,
+) -> [Vec3; LANES] {
+    let mut d = [[0.0f32; LANES]; 3];
+    let mut rv = [[0.0f32; LANES]; 3];
+    let mut rest = [0.0f32; LANES];
+    let mut c = [0.0f32; LANES];
+    for (l, r) in rows.iter().enumerate() {
+        let (i, j) = (r.i as usize, r.j as usize);
+        let dd = pos[j] - pos[i];
+        let vv = vel[j] - vel[i];
+        (d[0][l], d[1][l], d[2][l]) = (dd.x, dd.y, dd.z);
+        (rv[0][l], rv[1][l], rv[2][l]) = (vv.x, vv.y, vv.z);
+        rest[l] = r.rest_m;
+        c[l] = r.c;
+    }
+    let mut out = [[0.0f32; LANES]; 3];
+    for l in 0..LANES {
+        let len = ((d[0][l] * d[0][l]) + (d[1][l] * d[1][l]) + (d[2][l] * d[2][l])).sqrt();
+        let active = if tension {
+            len > rest[l]
+        } else {
+            len < rest[l]
+        } && len > 1e-12;
+        let (dx, dy, dz) = (d[0][l] / len, d[1][l] / len, d[2][l] / len);
+        let rel_v = (rv[0][l] * dx) + (rv[1][l] * dy) + (rv[2][l] * dz);
+        let s = k * (len - rest[l]) + c[l] * rel_v;
+        out[0][l] = if active { s * dx } else { 0.0 };
+        out[1][l] = if active { s * dy } else { 0.0 };
+        out[2][l] = if active { s * dz } else { 0.0 };
+    }
+    std::array::from_fn(|l| Vec3::new(out[0][l], out[1][l], out[2][l]))
+}
+
 /// Fills `out[s]` with the force of spring `rows[s]` on its first end. With `asleep`, springs
 /// whose two ends both sleep keep their last value (their ends have not moved since).
 fn spring_rows_pass(
@@ -328,12 +373,26 @@ fn spring_rows_pass(
     out.par_chunks_mut(CHUNK)
         .zip(rows.par_chunks(CHUNK))
         .for_each(|(out, rows)| {
-            for (f, r) in out.iter_mut().zip(rows) {
-                let (i, j) = (r.i as usize, r.j as usize);
-                if let Some(a) = asleep {
-                    if a[i] && a[j] {
-                        continue;
+            let mut oc = out.chunks_exact_mut(LANES);
+            let mut rc = rows.chunks_exact(LANES);
+            for (o, r) in (&mut oc).zip(&mut rc) {
+                let r: &[SpringRow; LANES] = r.try_into().expect("LANES rows");
+                let f = spring_batch(r, pos, vel, k, tension);
+                match asleep {
+                    None => o.copy_from_slice(&f),
+                    Some(a) => {
+                        for ((o, f), r) in o.iter_mut().zip(f).zip(r) {
+                            if !(a[r.i as usize] && a[r.j as usize]) {
+                                *o = f;
+                            }
+                        }
                     }
+                }
+            }
+            for (f, r) in oc.into_remainder().iter_mut().zip(rc.remainder()) {
+                let (i, j) = (r.i as usize, r.j as usize);
+                if asleep.is_some_and(|a| a[i] && a[j]) {
+                    continue;
                 }
                 *f = spring_pair_force(pos[i], pos[j], vel[i], vel[j], r.rest_m, k, r.c, tension);
             }
@@ -389,12 +448,14 @@ fn gather_one(
     let mut f = m * (g - drag * v);
     let (a, b) = (layout.offsets[i] as usize, layout.offsets[i + 1] as usize);
     for &e in &layout.incident[a..b] {
+        // `f - s` is `f + (-s)` exactly: flip the sign bits instead of branching
         let s = sf[(e & !J_END) as usize];
-        if e & J_END == 0 {
-            f += s;
-        } else {
-            f -= s;
-        }
+        let flip = e & J_END;
+        f += Vec3::new(
+            f32::from_bits(s.x.to_bits() ^ flip),
+            f32::from_bits(s.y.to_bits() ^ flip),
+            f32::from_bits(s.z.to_bits() ^ flip),
+        );
     }
     f
 }
