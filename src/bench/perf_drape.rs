@@ -11,9 +11,24 @@ use std::time::Instant;
 /// Longest simulated drape, seconds, before giving up on rest.
 const MAX_SIMULATED_S: f64 = 20.0;
 
-/// Drapes the bundled t-shirt on the bundled mannequin with default parameters until at rest.
+/// Drapes the bundled t-shirt on the bundled mannequin with default parameters until at rest,
+/// with sleeping off (`sleep_speed_m_per_s = 0`) and on (the default threshold).
 pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
-    let params = SimParams::default();
+    let defaults = SimParams::default();
+    let mut rows = Vec::new();
+    for sleep in [0.0, defaults.sleep_speed_m_per_s] {
+        let params = SimParams {
+            sleep_speed_m_per_s: sleep,
+            ..defaults.clone()
+        };
+        rows.push(drape_to_rest(cfg, &params)?);
+    }
+    Ok(rows)
+}
+
+/// One drape until [`RestTracker`] says at rest (or [`MAX_SIMULATED_S`]).
+fn drape_to_rest(cfg: &PerfConfig, params: &SimParams) -> anyhow::Result<PerfRow> {
+    let params = params.clone();
     let garment = GarmentSpec::Pattern(default_garment_path());
     let t_load = Instant::now();
     let scene = Scene::load(&default_avatar_path(), "m", &garment, &params)?;
@@ -43,24 +58,34 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
     }
     let wall_s = t0.elapsed().as_secs_f64();
     let note = format!(
-        "{} after {:.2} s simulated ({} frames, {} steps); load {:.2} s, CPU bake {:.3} s; last-frame speed {:.3} m/s",
+        "{} after {:.2} s simulated ({} frames, {} steps, {} of {} particles asleep); load {:.2} s, CPU bake {:.3} s; last-frame speed {:.3} m/s",
         if at_rest { "at rest" } else { "NOT at rest" },
         sim.time_s,
         frames,
         sim.totals.steps,
+        sim.sleeping_particles(),
+        sim.cloth.len(),
         load_s,
         bake_s,
         rest.speed_m_per_s
     );
-    Ok(vec![PerfRow {
+    Ok(PerfRow {
         area: "drape".into(),
         case: format!("mannequin + tshirt, {particles} particles"),
-        variant: format!("{:?}", params.collision).to_lowercase(),
+        variant: if params.sleep_speed_m_per_s > 0.0 {
+            format!(
+                "{}, sleeping under {} m/s",
+                params.collision.name(),
+                params.sleep_speed_m_per_s
+            )
+        } else {
+            format!("{}, sleeping off", params.collision.name())
+        },
         threads: rayon::current_num_threads(),
         items: frames,
         unit: "frame".into(),
         median_s: wall_s,
         reps: 1,
         note,
-    }])
+    })
 }
