@@ -182,3 +182,59 @@ fn default_garment_drapes_sewn_and_outside_the_body() {
     );
     assert!(strain < 0.15, "mean strain {strain}");
 }
+
+#[test]
+fn drape_cli_takes_the_integrator_and_rejects_bad_values() {
+    let dir = std::env::temp_dir().join(format!("tryon-xpbd-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let report = dir.join("r.json");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_tryon"))
+        .args([
+            "drape",
+            "--garment",
+            "sheet:100",
+            "--frames",
+            "3",
+            "--map-size",
+            "128",
+            "--integrator",
+            "xpbd",
+            "--xpbd-substeps",
+            "7",
+            "--report",
+        ])
+        .arg(&report)
+        .output()
+        .expect("run tryon");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).expect("report")).expect("json");
+    assert_eq!(r["params"]["all"]["integrator"], "xpbd");
+    assert_eq!(r["params"]["substeps"], 7);
+    assert_eq!(r["steps"], 21);
+    for (flag, value, needle) in [
+        ("--integrator", "verlet", "unknown integrator"),
+        ("--xpbd-substeps", "0", "xpbd_substeps"),
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_tryon"))
+            .args([
+                "drape",
+                "--garment",
+                "sheet:100",
+                "--frames",
+                "1",
+                flag,
+                value,
+            ])
+            .output()
+            .expect("run tryon");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{flag} {value} should fail");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(err.contains(needle), "{flag} {value}: {err}");
+    }
+}

@@ -200,10 +200,12 @@ fn drape(
         frames,
         wall_s,
         format!(
-            "{} after {:.2} s simulated, {} steps; {}",
+            "{} after {:.2} s simulated, {} steps, last-frame speed {:.3} m/s, KE {:.2e} J; {}",
             if at_rest { "at rest" } else { "NOT at rest" },
             sim.time_s,
             sim.totals.steps,
+            rest.speed_m_per_s,
+            sim.cloth.kinetic_energy(),
             e.note()
         ),
     ));
