@@ -129,7 +129,9 @@ pub struct SimParams {
     /// Time integrator. Default: explicit Euler (the paper's method).
     pub integrator: Integrator,
     /// XPBD substeps per frame (1..=1000), one constraint iteration each; only read when
-    /// `integrator` is XPBD. Default: 10.
+    /// `integrator` is XPBD. Default: 20 (on the default t-shirt: mean stretch strain within
+    /// 12 % of explicit Euler's, the same collision error, about 7x fewer steps than the
+    /// explicit bound's 143; `tryon perf --only integrator`).
     pub xpbd_substeps: u32,
 }
 
@@ -157,7 +159,7 @@ impl Default for SimParams {
             weld_distance_m: 0.004,
             gravity_ease_s: 0.5,
             integrator: Integrator::ExplicitEuler,
-            xpbd_substeps: 10,
+            xpbd_substeps: 20,
         }
     }
 }
@@ -333,6 +335,6 @@ mod tests {
         let old: SimParams =
             serde_json::from_str("{\"friction\": 0.5}").expect("old parameter file");
         assert_eq!(old.integrator, Integrator::ExplicitEuler);
-        assert_eq!(old.xpbd_substeps, 10);
+        assert_eq!(old.xpbd_substeps, 20);
     }
 }

@@ -38,7 +38,7 @@ pub struct SceneArgs {
     /// (XPBD with small steps).
     #[arg(long)]
     pub integrator: Option<Integrator>,
-    /// XPBD substeps per frame (1..1000), one constraint iteration each.
+    /// XPBD substeps per frame (1..1000, default 20), one constraint iteration each.
     #[arg(long)]
     pub xpbd_substeps: Option<u32>,
     /// All parameters as a JSON file (the `params.all` object of a report); flags override it.
