@@ -1,6 +1,8 @@
-//! Baking the body maps of §2.2–2.3. The CPU baker here is the reference (and the fallback of
-//! every headless command); the GPU baker in `gpu::bake` must agree with it.
+//! Baking the body maps of §2.2–2.3. The CPU baker here is the reference for the GPU baker in
+//! `gpu::bake` (which must agree with it) and the fallback of every headless command;
+//! `cpu::reference` keeps the original straightforward CPU baker for benchmarks and
+//! equivalence tests.
 
 pub mod cpu;
 
-pub use cpu::{bake_cpu, body_frame, BakeError};
+pub use cpu::{bake_cpu, body_frame, reference::bake_cpu_reference, BakeError};

@@ -11,6 +11,7 @@
 
 pub mod exact_ref;
 pub mod perf;
+pub mod perf_bake;
 pub mod perf_drape;
 pub mod plot;
 pub mod queries;

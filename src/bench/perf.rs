@@ -81,7 +81,10 @@ pub type AreaFn = fn(&PerfConfig) -> anyhow::Result<Vec<PerfRow>>;
 
 /// The areas `tryon perf` knows, in run order, each with its measuring function. An area adds
 /// itself here with one line.
-pub const AREAS: &[(&str, AreaFn)] = &[("drape", super::perf_drape::run)];
+pub const AREAS: &[(&str, AreaFn)] = &[
+    ("bake", super::perf_bake::run),
+    ("drape", super::perf_drape::run),
+];
 
 /// Runs the selected areas and returns every row.
 pub fn run_perf(cfg: &PerfConfig, mut progress: impl FnMut(&str)) -> anyhow::Result<Vec<PerfRow>> {
