@@ -84,6 +84,7 @@ pub type AreaFn = fn(&PerfConfig) -> anyhow::Result<Vec<PerfRow>>;
 pub const AREAS: &[(&str, AreaFn)] = &[
     ("collide", super::perf_collide::run),
     ("cloth", super::perf_cloth::run),
+    ("bake", super::perf_bake::run),
     ("integrator", super::perf_integrator::run),
     ("drape", super::perf_drape::run),
 ];
