@@ -479,13 +479,22 @@ impl<'a> Lookup<'a> {
         }
     }
 
-    /// Eq. (4) for a particle already known to be in the body box: the side whose camera is
-    /// nearer first (it rejects a particle in front of that side's surface, or over an empty
-    /// pixel, with one cell read), the other side only when needed.
+    /// First half of Eq. (4) for a particle already known to be in the body box: inside on the
+    /// side whose camera is nearer (it rejects a particle in front of that side's surface, or
+    /// over an empty pixel, with one cell read). The result is only stored by the caller, so the
+    /// reads of consecutive particles overlap instead of waiting on a branch.
     #[inline(always)]
-    pub(crate) fn inside_in_box(&self, p: Vec3) -> bool {
+    pub(crate) fn inside_near_side(&self, p: Vec3) -> bool {
         let a = self.first_side(p);
-        self.inside_side(a, self.image(p, a)) && self.inside_side(1 - a, self.image(p, 1 - a))
+        self.inside_side(a, self.image(p, a))
+    }
+
+    /// Second half of Eq. (4): inside on the farther side (only asked when the near side says
+    /// inside; `near && far` is [`Self::is_inside`] for a particle in the box).
+    #[inline(always)]
+    pub(crate) fn inside_far_side(&self, p: Vec3) -> bool {
+        let b = 1 - self.first_side(p);
+        self.inside_side(b, self.image(p, b))
     }
 
     /// The contact of a particle known to be inside at `p` (`detect::detect`'s `Inside`).

@@ -62,10 +62,16 @@ pub fn collide_particles(
         let mut stats = CollisionStats::default();
         let prev = &prev[start..start + pos.len()];
         let pinned = &pinned[start..start + pos.len()];
-        // pass 1: Eq. (4) for every particle of the chunk (independent reads that overlap)
+        // pass 1: Eq. (4), in two sweeps over the chunk: the near side for every free particle
+        // in the box (independent reads that overlap), then the far side for those still in
         let mut inside = [false; CHUNK];
         for (i, flag) in inside.iter_mut().enumerate().take(pos.len()) {
-            *flag = !pinned[i] && look.in_box(pos[i]) && look.inside_in_box(pos[i]);
+            *flag = !pinned[i] && look.in_box(pos[i]) && look.inside_near_side(pos[i]);
+        }
+        for (i, flag) in inside.iter_mut().enumerate().take(pos.len()) {
+            if *flag {
+                *flag = look.inside_far_side(pos[i]);
+            }
         }
         // pass 2: contact and response for the particles found inside
         for i in 0..pos.len() {
