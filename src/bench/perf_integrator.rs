@@ -262,3 +262,38 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
     rows.sort_by_key(|r| !r.case.contains("simulated"));
     Ok(rows)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cloth::Spring;
+    use glam::Vec3;
+
+    #[test]
+    fn stretch_error_counts_only_strain_beyond_rest() {
+        let mut c = Cloth::from_mesh(
+            vec![Vec3::ZERO, Vec3::X, Vec3::new(0.0, 2.0, 0.0)],
+            vec![[0, 1, 2]],
+            1.0,
+        );
+        c.stretch = vec![
+            // 20 % over rest
+            Spring {
+                i: 0,
+                j: 1,
+                rest_m: 1.0 / 1.2,
+            },
+            // compressed: counts as zero
+            Spring {
+                i: 0,
+                j: 2,
+                rest_m: 4.0,
+            },
+        ];
+        let e = stretch_error(&c);
+        assert!((e.mean - 0.1).abs() < 1e-6, "{e:?}");
+        assert!((e.max - 0.2).abs() < 1e-6, "{e:?}");
+        assert!((e.p99 - 0.2).abs() < 1e-6, "{e:?}");
+        assert!((e.over_10pct - 0.5).abs() < 1e-12, "{e:?}");
+    }
+}
