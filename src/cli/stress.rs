@@ -1,39 +1,74 @@
-//! `tryon stress`: the numerical stability suite (extreme parameters, fast impacts, bad input).
+//! `tryon stress`: the numerical stability suite (parameter sweeps to every slider's extremes,
+//! fast impacts on thin parts, cloth inside the body, degenerate input, scaled avatars, soak).
 
 use std::path::PathBuf;
+use tryon::stress::CaseResult;
 
 /// Options of `tryon stress`.
 #[derive(Debug, clap::Args)]
 pub struct StressArgs {
-    /// Fewer particles and frames (about a minute in a debug build).
+    /// The CI subset: fewer particles and frames, no 8192 map, a 10,000-step soak (under
+    /// three minutes in a release build).
     #[arg(long)]
     quick: bool,
     /// Write the JSON report here (default: print it).
     #[arg(long)]
     report: Option<PathBuf>,
+    /// Only the cases whose name contains this.
+    #[arg(long, default_value = "")]
+    filter: String,
+}
+
+fn row(c: &CaseResult) -> String {
+    let w = &c.worst;
+    format!(
+        "{:<4} {:<40} {:>9.4} {:>8.2} {:>8.2} {:>6} {:>5} {:>5} {:>7.1}  {}",
+        if c.passed { "pass" } else { "FAIL" },
+        c.name,
+        w.energy_growth,
+        w.max_penetration_mm,
+        w.max_speed_m_per_s,
+        w.substeps,
+        w.recoveries,
+        w.tunnelled,
+        c.wall_s,
+        c.note
+    )
 }
 
 /// Runs `tryon stress`; fails when any case fails.
 pub fn run(a: StressArgs) -> anyhow::Result<()> {
-    let r = tryon::stress::run_suite(a.quick, |name| eprintln!("stress: {name}"));
+    eprintln!(
+        "{:<4} {:<40} {:>9} {:>8} {:>8} {:>6} {:>5} {:>5} {:>7}  note",
+        "", "case", "E growth", "pen mm", "v m/s", "steps", "recov", "tunnl", "wall s"
+    );
+    let r = tryon::stress::run_suite_filtered(a.quick, &a.filter, |c| eprintln!("{}", row(c)));
     let json = serde_json::to_string_pretty(&r)?;
     match &a.report {
         Some(p) => std::fs::write(p, &json)
             .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", p.display()))?,
         None => super::print_stdout(&json)?,
     }
-    for c in &r.results {
-        eprintln!(
-            "{} {:<30} energy growth {:>8.4}  max penetration {:>6.2} mm  {}",
-            if c.passed { "pass" } else { "FAIL" },
-            c.name,
-            c.worst.energy_growth,
-            c.worst.max_penetration_mm,
-            c.note
-        );
-    }
+    let w = &r.worst;
+    eprintln!(
+        "stress ({}): {} of {} cases passed in {:.1} s; worst energy growth {:.4} m g r, penetration {:.2} mm, speed {:.1} m/s, {} substeps/frame, {} guard recoveries (at most {} halvings), {} particles tunnelled in continuous mode",
+        if r.quick { "quick" } else { "full" },
+        r.passed, r.cases, r.wall_s, w.energy_growth, w.max_penetration_mm, w.max_speed_m_per_s,
+        w.substeps, w.recoveries, w.max_halvings, w.tunnelled
+    );
     if r.failed > 0 {
-        anyhow::bail!("{} of {} stress cases failed", r.failed, r.cases);
+        let names: Vec<&str> = r
+            .results
+            .iter()
+            .filter(|c| !c.passed)
+            .map(|c| c.name.as_str())
+            .collect();
+        anyhow::bail!(
+            "{} of {} stress cases failed: {}",
+            r.failed,
+            r.cases,
+            names.join(", ")
+        );
     }
     Ok(())
 }

@@ -317,6 +317,13 @@ fn nearest_z(maps: &BodyMaps, p: Vec3, motion: Vec3) -> Contact {
 /// The paper's continuous detection for a particle that moved from `prev` (P') to `p` (P).
 /// Returns the contact on the segment closest to P' (see the module docs for the rules).
 pub fn continuous_contact(maps: &BodyMaps, prev: Vec3, p: Vec3) -> Contact {
+    swept_contact(maps, prev, p, true).unwrap_or_else(|| nearest_z(maps, p, p - prev))
+}
+
+/// The swept search of [`continuous_contact`]: the first crossing of `prev → p` into the body
+/// (inside on both maps just after it); with `allow_fallback`, a crossing seen on one map only
+/// is taken when there is none. None when nothing is found.
+fn swept_contact(maps: &BodyMaps, prev: Vec3, p: Vec3, allow_fallback: bool) -> Option<Contact> {
     let f = &maps.frame;
     let n = maps.size;
     let motion = p - prev;
@@ -357,8 +364,10 @@ pub fn continuous_contact(maps: &BodyMaps, prev: Vec3, p: Vec3) -> Contact {
             }
         }
     }
-    let Some((c, side)) = best.or(fallback) else {
-        return nearest_z(maps, p, motion);
+    let (c, side) = if allow_fallback {
+        best.or(fallback)?
+    } else {
+        best?
     };
     let len = motion.length();
     let t = if len > 0.0 {
@@ -367,13 +376,13 @@ pub fn continuous_contact(maps: &BodyMaps, prev: Vec3, p: Vec3) -> Contact {
         0.0
     };
     let fallback_n = if len > 0.0 { -motion / len } else { Vec3::Y };
-    Contact {
+    Some(Contact {
         point: prev + motion * t,
         normal: normal_or(maps, side, c.px, c.py, fallback_n),
         side,
         t,
         kind: ContactKind::Swept,
-    }
+    })
 }
 
 /// Vassilev et al.'s non-continuous response: back to P', normal from the map chosen by the
@@ -404,10 +413,27 @@ pub fn discrete_contact(maps: &BodyMaps, prev: Vec3, p: Vec3) -> Contact {
     }
 }
 
-/// Full detection for one particle in the given mode.
+/// True when a step `prev → p` that ends outside is long enough to have passed through a part
+/// of the offset body: every part is at least `2 ε` thick after the offset (and a pixel is
+/// the maps' resolution), so shorter steps are not walked. Without this, the paper's test
+/// (walk only when P is inside) lets a fast particle jump over a thin part within one step
+/// (a 20 m/s drop is 3 cm per step; a plate with ε = 1 mm is 4 mm thick).
+#[inline]
+fn may_pass_through(maps: &BodyMaps, prev: Vec3, p: Vec3) -> bool {
+    let min_len = (2.0 * maps.epsilon_m).max(maps.frame.pixel_m(maps.size));
+    prev.distance_squared(p) > min_len * min_len
+}
+
+/// Full detection for one particle in the given mode (continuous mode also catches a step
+/// that passes through a thin part and ends outside, see `may_pass_through`).
 #[inline]
 pub fn detect(maps: &BodyMaps, mode: CollisionMode, prev: Vec3, p: Vec3) -> Detection {
     if !is_inside(maps, p) {
+        if mode == CollisionMode::Continuous && may_pass_through(maps, prev, p) {
+            if let Some(c) = swept_contact(maps, prev, p, false) {
+                return Detection::Inside(c);
+            }
+        }
         return Detection::Outside;
     }
     Detection::Inside(match mode {

@@ -22,6 +22,31 @@ pub struct CollisionStats {
     pub degenerate: usize,
 }
 
+/// True when the segment `a → b` meets the box (slab test).
+#[inline]
+fn segment_meets_box(a: Vec3, b: Vec3, bx: &crate::mesh::Aabb) -> bool {
+    let d = b - a;
+    let (mut t0, mut t1) = (0.0f32, 1.0f32);
+    for k in 0..3 {
+        if d[k].abs() < 1e-12 {
+            if a[k] < bx.min[k] || a[k] > bx.max[k] {
+                return false;
+            }
+            continue;
+        }
+        let (mut u, mut v) = ((bx.min[k] - a[k]) / d[k], (bx.max[k] - a[k]) / d[k]);
+        if u > v {
+            std::mem::swap(&mut u, &mut v);
+        }
+        t0 = t0.max(u);
+        t1 = t1.min(v);
+        if t0 > t1 {
+            return false;
+        }
+    }
+    true
+}
+
 /// Runs detection and response (Eq. 4, §2.4, Eq. 5) on every free particle. With `slide`
 /// (continuous mode only) the particle keeps the tangential part of its remaining motion, see
 /// [`response::slide`].
@@ -43,7 +68,11 @@ pub fn collide_particles(
     let mut stats = CollisionStats::default();
     let bbox = maps.frame.aabb();
     for i in 0..pos.len() {
-        if pinned[i] || !bbox.contains(pos[i]) {
+        // continuous mode: a particle that ends outside the body box may still have crossed
+        // it during the step (a 20 m/s drop through a plate only millimetres thick)
+        let relevant = bbox.contains(pos[i])
+            || (mode == CollisionMode::Continuous && segment_meets_box(prev[i], pos[i], &bbox));
+        if pinned[i] || !relevant {
             continue;
         }
         if let Detection::Inside(mut c) = detect(maps, mode, prev[i], pos[i]) {

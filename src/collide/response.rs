@@ -26,11 +26,15 @@ pub fn slide(maps: &BodyMaps, c: Vec3, p: Vec3, n: Vec3, friction: f32) -> (Vec3
         return (c, true);
     }
     let q = c + tangential * (1.0 - cone / t_len);
+    let px = maps.frame.pixel_m(maps.size);
+    if crosses_body(maps, c, q, n, px) {
+        return (c, true);
+    }
     if !is_inside(maps, q) {
         return (q, false);
     }
     // inside a stair: the smallest push along n that gets out, by bisection over 3 pixels
-    let far = q + 3.0 * maps.frame.pixel_m(maps.size) * n;
+    let far = q + 3.0 * px * n;
     if is_inside(maps, far) {
         return (c, true);
     }
@@ -44,6 +48,29 @@ pub fn slide(maps: &BodyMaps, c: Vec3, p: Vec3, n: Vec3, friction: f32) -> (Vec3
         }
     }
     (q.lerp(far, hi), false)
+}
+
+/// True when the slide `c → q` passes through the body: a point more than two pixels along it
+/// tests inside and stays inside when pushed two pixels out along `n` (deeper than the pixel
+/// staircase a slide is meant to ride over). On a thin part seen edge-on by the map cameras
+/// (a plate, a finger) the map normal is that of the edge, and the tangential remainder can
+/// point straight through the part: without this check a 20 m/s drop slid through a 2 mm plate.
+/// Samples every pixel; a resting contact's slide is sub-pixel and costs nothing.
+#[inline]
+fn crosses_body(maps: &BodyMaps, c: Vec3, q: Vec3, n: Vec3, px: f32) -> bool {
+    let len = c.distance(q);
+    if len <= 2.0 * px || px <= 0.0 {
+        return false;
+    }
+    let samples = ((len / px).ceil() as usize).min(4096);
+    (1..samples).any(|k| {
+        let t = k as f32 / samples as f32;
+        if t * len <= 2.0 * px {
+            return false;
+        }
+        let m = c.lerp(q, t);
+        is_inside(maps, m) && is_inside(maps, m + 2.0 * px * n)
+    })
 }
 
 /// Velocity of a particle that sticks (static friction): no tangential motion, the normal part

@@ -6,11 +6,16 @@
 //!
 //! Checks, after a frame, against the state before it:
 //! - **non-finite**: any position or velocity NaN or infinite;
-//! - **energy growth**: kinetic energy after the frame above
+//! - **energy growth**: kinetic energy of the free particles (neither pinned nor in contact
+//!   this frame) after the frame above
 //!   `ENERGY_FACTOR × (kinetic + elastic energy before) + ENERGY_FACTOR × W_g + floor`, where
 //!   `W_g = M |g| (v_max T + |g| T²)` bounds the work gravity can do in the frame `T` (a damped
 //!   cloth can only turn stored energy and gravity's work into motion; an unstable integrator
-//!   multiplies it every step);
+//!   multiplies it every step). Particles in contact are left out because the collision
+//!   response may legitimately give them speed (cloth that starts inside the body is pushed out
+//!   in one step), and the elastic energy after the frame of the springs touching them is
+//!   allowed on top (the push-out stretches them, and they pull their free neighbours within
+//!   the same frame); their energy is in the "before" of the next frame;
 //! - **overstretch**: a stretch spring between two free particles (neither pinned nor in
 //!   contact this frame; collision response may legitimately displace particles) longer than
 //!   [`GuardConfig::max_strain`] × its rest length, where that ratio also exceeds what the whole
@@ -39,7 +44,7 @@ pub enum Fault {
     EnergyGrowth {
         /// Kinetic energy before the frame, joules.
         before_j: f64,
-        /// Kinetic energy after the frame, joules.
+        /// Kinetic energy of the free particles after the frame, joules.
         after_j: f64,
         /// The most the frame could legitimately reach, joules.
         allowed_j: f64,
@@ -122,6 +127,10 @@ pub struct GuardState {
 #[derive(Debug, Clone, Copy)]
 struct Probe {
     kinetic_j: f64,
+    /// Kinetic energy of the free particles (neither pinned nor in contact this frame).
+    free_kinetic_j: f64,
+    /// Elastic energy of the springs touching a particle in contact this frame.
+    contact_elastic_j: f64,
     elastic_j: f64,
     max_speed: f64,
     mass_kg: f64,
@@ -130,31 +139,41 @@ struct Probe {
 }
 
 fn probe(c: &Cloth, p: &SimParams) -> Probe {
+    let free = |i: usize| {
+        !c.pinned.get(i).copied().unwrap_or(false) && !c.in_contact.get(i).copied().unwrap_or(false)
+    };
     let mut kinetic_j = 0.0;
+    let mut free_kinetic_j = 0.0;
     let mut max_speed = 0.0f64;
     let mut mass_kg = 0.0;
-    for (v, m) in c.vel.iter().zip(&c.mass) {
+    for (i, (v, m)) in c.vel.iter().zip(&c.mass).enumerate() {
         let s2 = v.length_squared() as f64;
-        kinetic_j += 0.5 * *m as f64 * s2;
+        let e = 0.5 * *m as f64 * s2;
+        kinetic_j += e;
+        if free(i) {
+            free_kinetic_j += e;
+        }
         max_speed = max_speed.max(s2);
         mass_kg += *m as f64;
     }
-    let free = |i: u32| {
-        let i = i as usize;
-        !c.pinned.get(i).copied().unwrap_or(false) && !c.in_contact.get(i).copied().unwrap_or(false)
-    };
     let mut elastic_j = 0.0;
+    let mut contact_elastic_j = 0.0;
+    let touched = |i: u32| c.in_contact.get(i as usize).copied().unwrap_or(false);
     let mut max_free_strain = 0.0f32;
     let mut min_rest_m = f32::INFINITY;
     let ks = p.stretch_stiffness_n_per_m as f64;
     for s in &c.stretch {
         let l = c.pos[s.i as usize].distance(c.pos[s.j as usize]);
         if l > s.rest_m {
-            elastic_j += 0.5 * ks * ((l - s.rest_m) as f64).powi(2);
+            let e = 0.5 * ks * ((l - s.rest_m) as f64).powi(2);
+            elastic_j += e;
+            if touched(s.i) || touched(s.j) {
+                contact_elastic_j += e;
+            }
         }
         if s.rest_m > 0.0 {
             min_rest_m = min_rest_m.min(s.rest_m);
-            if free(s.i) && free(s.j) {
+            if free(s.i as usize) && free(s.j as usize) {
                 max_free_strain = max_free_strain.max(l / s.rest_m);
             }
         }
@@ -163,7 +182,11 @@ fn probe(c: &Cloth, p: &SimParams) -> Probe {
     for s in &c.bend {
         let l = c.pos[s.i as usize].distance(c.pos[s.j as usize]);
         if l < s.rest_m {
-            elastic_j += 0.5 * kb * ((l - s.rest_m) as f64).powi(2);
+            let e = 0.5 * kb * ((l - s.rest_m) as f64).powi(2);
+            elastic_j += e;
+            if touched(s.i) || touched(s.j) {
+                contact_elastic_j += e;
+            }
         }
     }
     // seam springs: zero rest length, force clamped at seam_max_force_n
@@ -180,6 +203,8 @@ fn probe(c: &Cloth, p: &SimParams) -> Probe {
     }
     Probe {
         kinetic_j,
+        free_kinetic_j,
+        contact_elastic_j,
         elastic_j,
         max_speed: max_speed.sqrt(),
         mass_kg,
@@ -202,11 +227,13 @@ fn check(c: &Cloth, p: &SimParams, cfg: &GuardConfig, before: &Probe) -> Option<
     let gravity_work = before.mass_kg * g * (before.max_speed * t + g * t * t);
     // floor: the kinetic energy of the whole cloth at 1 cm/s, so a still cloth may start moving
     let floor = 0.5 * before.mass_kg * 1e-4;
-    let allowed_j = ENERGY_FACTOR * (before.kinetic_j + before.elastic_j + gravity_work) + floor;
-    if after.kinetic_j > allowed_j {
+    let allowed_j = ENERGY_FACTOR
+        * (before.kinetic_j + before.elastic_j + gravity_work + after.contact_elastic_j)
+        + floor;
+    if after.free_kinetic_j > allowed_j {
         return Some(Fault::EnergyGrowth {
             before_j: before.kinetic_j,
-            after_j: after.kinetic_j,
+            after_j: after.free_kinetic_j,
             allowed_j,
         });
     }
