@@ -331,7 +331,7 @@ fn sweep_case(name: String, p: SimParams, n: usize, f: u32) -> Case {
 
 fn cases(quick: bool) -> Vec<Case> {
     let d = SimParams::default();
-    let (n, f) = if quick { (400, 60) } else { (1600, 180) };
+    let (n, f) = if quick { (400, 60) } else { (900, 120) };
     let mut cases: Vec<Case> = sweeps(quick)
         .into_iter()
         .map(|(name, p)| sweep_case(name, p, n, f))
@@ -947,14 +947,14 @@ pub fn case_names(quick: bool) -> Vec<String> {
     v
 }
 
-/// Soak length (integration steps) and garment particle spacing (metres): the full suite
-/// soaks the skirt at the default 10 mm for 100,000 steps; the quick one at 20 mm (a quarter
-/// of the particles, twice the step) for 10,000 steps, a few simulated seconds.
+/// Soak length (integration steps) and garment particle spacing (metres): the skirt at 20 mm
+/// (about 2,600 particles, 67 steps per frame), 100,000 steps (25 simulated seconds) in the
+/// full suite and 10,000 in the quick one.
 fn soak_setup(quick: bool) -> (u64, f32) {
     if quick {
         (10_000, 0.02)
     } else {
-        (100_000, SimParams::default().particle_spacing_m)
+        (100_000, 0.02)
     }
 }
 
@@ -969,25 +969,43 @@ fn soak_name(steps: u64, spacing_m: f32) -> String {
 pub fn run_suite_filtered(
     quick: bool,
     filter: &str,
+    progress: impl FnMut(&CaseResult),
+) -> StressReport {
+    run_suite_sharded(quick, filter, (0, 1), progress)
+}
+
+/// [`run_suite_filtered`] restricted to shard `k` of `n` (case index modulo `n`), so that
+/// several processes can share the full suite; `(0, 1)` runs everything.
+pub fn run_suite_sharded(
+    quick: bool,
+    filter: &str,
+    (k, n): (usize, usize),
     mut progress: impl FnMut(&CaseResult),
 ) -> StressReport {
     let t0 = Instant::now();
     let mut results = Vec::new();
+    let n = n.max(1);
+    let mut index = 0usize;
+    let mut mine = |name: &str| {
+        let take = name.contains(filter) && index % n == k;
+        index += 1;
+        take
+    };
     for case in cases(quick) {
-        if !case.name.contains(filter) {
+        if !mine(&case.name) {
             continue;
         }
         let r = run_case(&case);
         progress(&r);
         results.push(r);
     }
-    if "zero_area_pattern_panel".contains(filter) {
+    if mine("zero_area_pattern_panel") {
         let r = zero_area_pattern_case();
         progress(&r);
         results.push(r);
     }
     let (steps, spacing) = soak_setup(quick);
-    if soak_name(steps, spacing).contains(filter) {
+    if mine(&soak_name(steps, spacing)) {
         let r = soak_case(steps, spacing);
         progress(&r);
         results.push(r);

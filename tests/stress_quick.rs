@@ -1,28 +1,79 @@
-//! The quick numerical stability suite (`tryon stress --quick`) passes: extreme but valid
-//! parameters, a 20 m/s impact and NaN parameters neither blow up nor tunnel.
+//! The quick numerical stability suite (`tryon stress --quick`): parameters at their slider
+//! and range extremes, 20 m/s impacts on thin parts (continuous mode must not tunnel), cloth
+//! starting inside the body and degenerate input neither blow up, panic nor penetrate.
+//!
+//! CI runs this in a debug build (opt-level 1), several times slower than release, so the
+//! test runs the cases whose names match `STRESS_SUBSET` below (the cheap ones and every
+//! tunnelling, inside and degenerate case); the whole quick suite is `tryon stress --quick`
+//! (release, also in CI).
+
+use tryon::stress::{case_names, run_suite_filtered};
+
+/// Name fragments of the cases the debug-build test runs.
+const STRESS_SUBSET: &[&str] = &[
+    "impact_",
+    "starts_inside",
+    "degenerate_",
+    "zero_area_pattern",
+    "nan_parameters",
+    "gravity=-100",
+    "stretch=0",
+    "friction=0",
+    "restitution=1",
+    "map_size=16",
+    "avatar_100m",
+];
 
 #[test]
-fn quick_stress_suite_passes() {
-    let r = tryon::stress::run_suite(true, |_| {});
-    for c in &r.results {
-        eprintln!(
-            "{} {:<30} {:?} {}",
-            if c.passed { "pass" } else { "FAIL" },
-            c.name,
-            c.worst,
-            c.note
+fn quick_stress_subset_passes() {
+    let names = case_names(true);
+    assert!(names.len() >= 60, "{} cases", names.len());
+    let mut ran = 0;
+    for frag in STRESS_SUBSET {
+        let r = run_suite_filtered(true, frag, |c| {
+            eprintln!(
+                "{} {:<40} {:?} {}",
+                if c.passed { "pass" } else { "FAIL" },
+                c.name,
+                c.worst,
+                c.note
+            )
+        });
+        assert!(r.cases > 0, "no case matches {frag}");
+        ran += r.cases;
+        assert_eq!(
+            r.failed,
+            0,
+            "failed: {:?}",
+            r.results
+                .iter()
+                .filter(|c| !c.passed)
+                .map(|c| format!("{}: {}", c.name, c.note))
+                .collect::<Vec<_>>()
         );
+        // continuous mode never tunnels; discrete mode's tunnelling is only reported
+        for c in &r.results {
+            if c.name.contains("continuous") {
+                assert_eq!(c.worst.tunnelled, 0, "{}", c.name);
+            }
+        }
     }
-    assert_eq!(r.cases, r.results.len());
-    assert!(r.cases >= 10);
-    assert_eq!(
-        r.failed,
-        0,
-        "failed cases: {:?}",
+    assert!(ran >= 20, "{ran} cases");
+}
+
+#[test]
+fn discrete_mode_tunnels_through_the_thin_plate_where_continuous_does_not() {
+    // the reason the thin-plate case exists: with ε = 1 mm the offset plate is 4 mm thick and
+    // a 20 m/s step is ~1 cm, so a method without a swept test must lose particles
+    let r = run_suite_filtered(true, "impact_plate_edge_on_eps1mm", |_| {});
+    assert_eq!(r.cases, 2);
+    let by = |m: &str| {
         r.results
             .iter()
-            .filter(|c| !c.passed)
-            .map(|c| &c.name)
-            .collect::<Vec<_>>()
-    );
+            .find(|c| c.name.ends_with(m))
+            .map(|c| c.worst.tunnelled)
+            .expect("case")
+    };
+    assert!(by("discrete") > 0);
+    assert_eq!(by("continuous"), 0);
 }

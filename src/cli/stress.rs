@@ -17,6 +17,23 @@ pub struct StressArgs {
     /// Only the cases whose name contains this.
     #[arg(long, default_value = "")]
     filter: String,
+    /// Run only shard K of N (`K/N`, case index modulo N), to share the suite between
+    /// processes.
+    #[arg(long, default_value = "0/1", value_parser = parse_shard)]
+    shard: (usize, usize),
+}
+
+fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("'{s}': expected K/N with 0 <= K < N");
+    let (k, n) = s.split_once('/').ok_or_else(bad)?;
+    let (k, n): (usize, usize) = (
+        k.trim().parse().map_err(|_| bad())?,
+        n.trim().parse().map_err(|_| bad())?,
+    );
+    if n == 0 || k >= n {
+        return Err(bad());
+    }
+    Ok((k, n))
 }
 
 fn row(c: &CaseResult) -> String {
@@ -42,7 +59,8 @@ pub fn run(a: StressArgs) -> anyhow::Result<()> {
         "{:<4} {:<40} {:>9} {:>8} {:>8} {:>6} {:>5} {:>5} {:>7}  note",
         "", "case", "E growth", "pen mm", "v m/s", "steps", "recov", "tunnl", "wall s"
     );
-    let r = tryon::stress::run_suite_filtered(a.quick, &a.filter, |c| eprintln!("{}", row(c)));
+    let r =
+        tryon::stress::run_suite_sharded(a.quick, &a.filter, a.shard, |c| eprintln!("{}", row(c)));
     let json = serde_json::to_string_pretty(&r)?;
     match &a.report {
         Some(p) => std::fs::write(p, &json)
