@@ -708,7 +708,14 @@ fn run_case_inner(case: &Case) -> (bool, Worst, String) {
             if frame + 1 == case.frames {
                 worst.penetrating_at_end = acc.penetrating_particles;
             }
-            let allowed_mm = case.allowance_px * pixel_mm;
+            // ε = 0 (also when a bad value was clamped to it) leaves no margin for the pixel
+            // staircase: one pixel, as for the epsilon_m=0 sweep
+            let allowance_px = if p.epsilon_m == 0.0 {
+                case.allowance_px.max(1.0)
+            } else {
+                case.allowance_px
+            };
+            let allowed_mm = allowance_px * pixel_mm;
             if case.no_penetration
                 && frame + 1 == case.frames
                 && acc.penetrating_particles > 0
