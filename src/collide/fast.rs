@@ -60,6 +60,8 @@ pub(crate) struct Lookup<'a> {
     n: f32,
     frame: BodyFrame,
     bbox: Aabb,
+    /// Shortest step that may pass through a thin part (`detect::may_pass_through`), metres.
+    pass_len_m: f32,
 }
 
 const SIDES: [Side; 2] = [Side::Front, Side::Back];
@@ -74,6 +76,7 @@ impl<'a> Lookup<'a> {
             n: maps.size as f32,
             frame: maps.frame,
             bbox: maps.frame.aabb(),
+            pass_len_m: (2.0 * maps.epsilon_m).max(maps.frame.pixel_m(maps.size)),
         }
     }
 
@@ -402,6 +405,19 @@ impl<'a> Lookup<'a> {
     /// `detect::continuous_contact` for a particle known to be inside at `p` (image points
     /// `img`).
     fn continuous_contact(&self, prev: Vec3, p: Vec3, img: [Vec3; 2]) -> Contact {
+        self.swept_contact(prev, p, img, true)
+            .unwrap_or_else(|| self.nearest_z(p, img, p - prev))
+    }
+
+    /// `detect::swept_contact`: the first crossing of `prev → p` into the body; with
+    /// `allow_fallback` a crossing seen on one map only is taken when there is none.
+    pub(crate) fn swept_contact(
+        &self,
+        prev: Vec3,
+        p: Vec3,
+        img: [Vec3; 2],
+        allow_fallback: bool,
+    ) -> Option<Contact> {
         let motion = p - prev;
         let mut best: Option<(Candidate, usize)> = None;
         let mut fallback: Option<(Candidate, usize)> = None;
@@ -438,8 +454,10 @@ impl<'a> Lookup<'a> {
                 }
             }
         }
-        let Some((c, side)) = best.or(fallback) else {
-            return self.nearest_z(p, img, motion);
+        let (c, side) = if allow_fallback {
+            best.or(fallback)?
+        } else {
+            best?
         };
         let len = motion.length();
         let t = if len > 0.0 {
@@ -448,13 +466,13 @@ impl<'a> Lookup<'a> {
             0.0
         };
         let fallback_n = if len > 0.0 { -motion / len } else { Vec3::Y };
-        Contact {
+        Some(Contact {
             point: prev + motion * t,
             normal: self.normal_or(side, c.px, c.py, fallback_n),
             side: SIDES[side],
             t,
             kind: ContactKind::Swept,
-        }
+        })
     }
 
     /// `detect::discrete_contact` for a particle known to be inside at `p` (image points `img`).
@@ -518,10 +536,14 @@ impl<'a> Lookup<'a> {
             return (c, true);
         }
         let q = c + tangential * (1.0 - cone / t_len);
+        let px = self.frame.pixel_m(self.size as u32);
+        if self.crosses_body(c, q, n, px) {
+            return (c, true);
+        }
         if !self.is_inside(q) {
             return (q, false);
         }
-        let far = q + 3.0 * self.frame.pixel_m(self.size as u32) * n;
+        let far = q + 3.0 * px * n;
         if self.is_inside(far) {
             return (c, true);
         }
@@ -535,6 +557,56 @@ impl<'a> Lookup<'a> {
             }
         }
         (q.lerp(far, hi), false)
+    }
+
+    /// `response::crosses_body`: the slide `c → q` passes through the body.
+    #[inline]
+    fn crosses_body(&self, c: Vec3, q: Vec3, n: Vec3, px: f32) -> bool {
+        let len = c.distance(q);
+        if len <= 2.0 * px || px <= 0.0 {
+            return false;
+        }
+        let samples = ((len / px).ceil() as usize).min(4096);
+        (1..samples).any(|k| {
+            let t = k as f32 / samples as f32;
+            if t * len <= 2.0 * px {
+                return false;
+            }
+            let m = c.lerp(q, t);
+            self.is_inside(m) && self.is_inside(m + 2.0 * px * n)
+        })
+    }
+
+    /// Continuous mode, a particle outside at `pos` (free, not found inside): a step long enough
+    /// to pass through a thin part that crosses into the body on both maps gets that contact
+    /// (`detect::detect`'s pass-through rule). Returns whether it collided and was degenerate.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn collide_passing(
+        &self,
+        friction: f32,
+        restitution: f32,
+        slide: bool,
+        prev: Vec3,
+        pos: &mut Vec3,
+        vel: &mut Vec3,
+    ) -> Option<bool> {
+        // `detect::may_pass_through`, then the body-box test of the reference pass
+        if prev.distance_squared(*pos) <= self.pass_len_m * self.pass_len_m
+            || !(self.in_box(*pos) || super::segment_meets_box(prev, *pos, &self.bbox))
+        {
+            return None;
+        }
+        let c = self.swept_contact(prev, *pos, self.images(*pos), false)?;
+        Some(self.respond_contact(
+            c,
+            CollisionMode::Continuous,
+            friction,
+            restitution,
+            slide,
+            prev,
+            pos,
+            vel,
+        ))
     }
 
     /// Response of one particle of `collide_particles` known to be inside at `pos`: the new
@@ -551,7 +623,25 @@ impl<'a> Lookup<'a> {
         pos: &mut Vec3,
         vel: &mut Vec3,
     ) -> bool {
-        let mut c = self.contact_inside(mode, prev, *pos);
+        let c = self.contact_inside(mode, prev, *pos);
+        self.respond_contact(c, mode, friction, restitution, slide, prev, pos, vel)
+    }
+
+    /// Eq. (5) (with the Coulomb slide in continuous mode) for contact `c` of the particle that
+    /// moved `prev → pos`; returns whether the contact was degenerate (`NearestZ`).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn respond_contact(
+        &self,
+        mut c: Contact,
+        mode: CollisionMode,
+        friction: f32,
+        restitution: f32,
+        slide: bool,
+        prev: Vec3,
+        pos: &mut Vec3,
+        vel: &mut Vec3,
+    ) -> bool {
         let motion = *pos - prev;
         if c.kind != ContactKind::NearestZ
             && motion.dot(c.normal) >= 0.0

@@ -29,6 +29,31 @@ pub struct CollisionStats {
 /// enough that two threads balance on a 20k-particle garment.
 const CHUNK: usize = 1024;
 
+/// True when the segment `a → b` meets the box (slab test).
+#[inline]
+pub(crate) fn segment_meets_box(a: Vec3, b: Vec3, bx: &crate::mesh::Aabb) -> bool {
+    let d = b - a;
+    let (mut t0, mut t1) = (0.0f32, 1.0f32);
+    for k in 0..3 {
+        if d[k].abs() < 1e-12 {
+            if a[k] < bx.min[k] || a[k] > bx.max[k] {
+                return false;
+            }
+            continue;
+        }
+        let (mut u, mut v) = ((bx.min[k] - a[k]) / d[k], (bx.max[k] - a[k]) / d[k]);
+        if u > v {
+            std::mem::swap(&mut u, &mut v);
+        }
+        t0 = t0.max(u);
+        t1 = t1.min(v);
+        if t0 > t1 {
+            return false;
+        }
+    }
+    true
+}
+
 /// Runs detection and response (Eq. 4, §2.4, Eq. 5) on every free particle. With `slide`
 /// (continuous mode only) the particle keeps the tangential part of its remaining motion, see
 /// [`response::slide`].
@@ -73,9 +98,25 @@ pub fn collide_particles(
                 *flag = look.inside_far_side(pos[i]);
             }
         }
-        // pass 2: contact and response for the particles found inside
+        // pass 2: contact and response for the particles found inside; in continuous mode a
+        // long step that ends outside may have passed through a thin part (a 20 m/s drop
+        // through a plate only millimetres thick), see `detect::detect`
         for i in 0..pos.len() {
             if !inside[i] {
+                if mode == CollisionMode::Continuous && !pinned[i] {
+                    if let Some(degenerate) = look.collide_passing(
+                        friction,
+                        restitution,
+                        slide,
+                        prev[i],
+                        &mut pos[i],
+                        &mut vel[i],
+                    ) {
+                        contact[i] = true;
+                        stats.contacts += 1;
+                        stats.degenerate += degenerate as usize;
+                    }
+                }
                 continue;
             }
             let degenerate = look.collide_inside(

@@ -1,4 +1,4 @@
-//! The straightforward serial collision pass, kept verbatim as the unoptimised baseline: the
+//! The straightforward serial collision pass, kept (with the same rules as the optimised pass) as the unoptimised baseline: the
 //! `tryon perf` area `collide` times it beside the optimised [`super::collide_particles`], and
 //! the equivalence tests check that the optimised pass gives bit-identical results.
 
@@ -41,7 +41,12 @@ pub fn collide_particles_reference(
     let mut stats = CollisionStats::default();
     let bbox = maps.frame.aabb();
     for i in 0..pos.len() {
-        if pinned[i] || !bbox.contains(pos[i]) {
+        // continuous mode: a particle that ends outside the body box may still have crossed
+        // it during the step (a 20 m/s drop through a plate only millimetres thick)
+        let relevant = bbox.contains(pos[i])
+            || (mode == CollisionMode::Continuous
+                && super::segment_meets_box(prev[i], pos[i], &bbox));
+        if pinned[i] || !relevant {
             continue;
         }
         if let Detection::Inside(mut c) = detect(maps, mode, prev[i], pos[i]) {
