@@ -181,4 +181,36 @@ mod tests {
         assert!(!s.at_rest());
         assert_eq!(s.sleeping_particles(), 0);
     }
+
+    #[test]
+    fn a_cloth_that_cannot_move_falls_asleep_and_frames_then_cost_nothing() {
+        let body = uv_sphere(Vec3::new(0.0, 0.5, 0.0), 0.2, 12, 24);
+        let params = SimParams {
+            map_size: 64,
+            gravity_ease_s: 0.0,
+            ..SimParams::default()
+        };
+        let mut cloth = crate::cloth::sheet::sheet_cloth(&body.aabb(), 64, &params);
+        cloth.pinned.iter_mut().for_each(|p| *p = true);
+        let maps = bake_cpu(&body, params.epsilon_m, params.map_size).expect("bake");
+        let mut sim = Simulation::new(cloth, maps, params);
+        let mut frames = 0;
+        while !sim.at_rest() && frames < 100 {
+            assert!(sim.step_frame().substeps > 0);
+            frames += 1;
+        }
+        assert!(sim.at_rest(), "still awake after {frames} frames");
+        assert_eq!(
+            frames as u16,
+            super::SLEEP_FRAMES,
+            "asleep after the still frames"
+        );
+        let t = sim.time_s;
+        let fs = sim.step_frame();
+        assert_eq!((fs.substeps, fs.asleep), (0, sim.cloth.len()));
+        assert!(sim.time_s > t, "the clock still runs");
+        sim.reset();
+        assert!(!sim.at_rest());
+        assert!(sim.step_frame().substeps > 0);
+    }
 }
