@@ -3,7 +3,7 @@
 //! the optimised solver on 1 and 2 threads, each in the original and in the spatial (Morton)
 //! particle order. Items are particle-substeps.
 
-use super::perf::{median_time, with_threads, PerfConfig, PerfRow};
+use super::perf::{with_threads, PerfConfig, PerfRow};
 use crate::bake::bake_cpu;
 use crate::cloth::{sheet::sheet_cloth, step, Cloth};
 use crate::params::SimParams;
@@ -40,6 +40,13 @@ fn settled(
     Ok(sim.cloth)
 }
 
+/// Wall time of one call of `f`, seconds.
+fn seconds(f: impl FnOnce()) -> f64 {
+    let t0 = std::time::Instant::now();
+    f();
+    t0.elapsed().as_secs_f64()
+}
+
 /// Measures every variant on `cloth` (original order) and its Morton-ordered copy.
 fn measure(
     case: &str,
@@ -69,7 +76,36 @@ fn measure(
             }
             c
         };
-        let t_ref = with_threads(1, || median_time(reps, || drop(reference())))?;
+        // the variants are timed in turn, rep by rep, so that load from other processes on a
+        // shared machine falls on all of them alike; each variant's median is reported
+        let pools = [1usize, 2].map(|t| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .map_err(anyhow::Error::from)
+        });
+        let [p1, p2] = pools;
+        let (p1, p2) = (p1?, p2?);
+        let mut times: [Vec<f64>; 3] = Default::default();
+        for rep in 0..=reps {
+            let t: [f64; 3] = [
+                p1.install(|| seconds(|| drop(reference()))),
+                p1.install(|| seconds(|| drop(optimised()))),
+                p2.install(|| seconds(|| drop(optimised()))),
+            ];
+            if rep > 0 {
+                // rep 0 warms the caches and the pools
+                for (v, t) in times.iter_mut().zip(t) {
+                    v.push(t);
+                }
+            }
+        }
+        let median = |v: &mut Vec<f64>| {
+            v.sort_unstable_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let [mut tr, mut t1, mut t2] = times;
+        let (t_ref, t_opt) = (median(&mut tr), [median(&mut t1), median(&mut t2)]);
         let r = reference();
         let o1 = with_threads(1, optimised)?;
         let o2 = with_threads(2, optimised)?;
@@ -97,8 +133,7 @@ fn measure(
             t_ref,
             format!("{steps} substeps of dt {:.3e} s", plan.dt_s),
         ));
-        for threads in [1, 2] {
-            let t = with_threads(threads, || median_time(reps, || drop(optimised())))?;
+        for (threads, t) in [1, 2].into_iter().zip(t_opt) {
             rows.push(row(
                 "optimised (gather, fused)",
                 threads,

@@ -359,9 +359,10 @@ fn spring_batch(
     std::array::from_fn(|l| Vec3::new(out[0][l], out[1][l], out[2][l]))
 }
 
-/// Fills `out[s]` with the force of spring `rows[s]` on its first end. With `asleep`, springs
-/// whose two ends both sleep keep their last value (their ends have not moved since).
-fn spring_rows_pass(
+/// Fills `out[s]` with the force of spring `rows[s]` on its first end (serially). With
+/// `asleep`, springs whose two ends both sleep keep their last value (their ends have not moved
+/// since).
+fn spring_rows(
     rows: &[SpringRow],
     out: &mut [Vec3],
     pos: &[Vec3],
@@ -370,33 +371,29 @@ fn spring_rows_pass(
     tension: bool,
     asleep: Option<&[bool]>,
 ) {
-    out.par_chunks_mut(CHUNK)
-        .zip(rows.par_chunks(CHUNK))
-        .for_each(|(out, rows)| {
-            let mut oc = out.chunks_exact_mut(LANES);
-            let mut rc = rows.chunks_exact(LANES);
-            for (o, r) in (&mut oc).zip(&mut rc) {
-                let r: &[SpringRow; LANES] = r.try_into().expect("LANES rows");
-                let f = spring_batch(r, pos, vel, k, tension);
-                match asleep {
-                    None => o.copy_from_slice(&f),
-                    Some(a) => {
-                        for ((o, f), r) in o.iter_mut().zip(f).zip(r) {
-                            if !(a[r.i as usize] && a[r.j as usize]) {
-                                *o = f;
-                            }
-                        }
+    let mut oc = out.chunks_exact_mut(LANES);
+    let mut rc = rows.chunks_exact(LANES);
+    for (o, r) in (&mut oc).zip(&mut rc) {
+        let r: &[SpringRow; LANES] = r.try_into().expect("LANES rows");
+        let f = spring_batch(r, pos, vel, k, tension);
+        match asleep {
+            None => o.copy_from_slice(&f),
+            Some(a) => {
+                for ((o, f), r) in o.iter_mut().zip(f).zip(r) {
+                    if !(a[r.i as usize] && a[r.j as usize]) {
+                        *o = f;
                     }
                 }
             }
-            for (f, r) in oc.into_remainder().iter_mut().zip(rc.remainder()) {
-                let (i, j) = (r.i as usize, r.j as usize);
-                if asleep.is_some_and(|a| a[i] && a[j]) {
-                    continue;
-                }
-                *f = spring_pair_force(pos[i], pos[j], vel[i], vel[j], r.rest_m, k, r.c, tension);
-            }
-        });
+        }
+    }
+    for (f, r) in oc.into_remainder().iter_mut().zip(rc.remainder()) {
+        let (i, j) = (r.i as usize, r.j as usize);
+        if asleep.is_some_and(|a| a[i] && a[j]) {
+            continue;
+        }
+        *f = spring_pair_force(pos[i], pos[j], vel[i], vel[j], r.rest_m, k, r.c, tension);
+    }
 }
 
 /// Every spring's force on its first end, into `cloth.spring_force` (stretch, bend, seams).
@@ -406,27 +403,25 @@ fn spring_pass(cloth: &mut Cloth, p: &SimParams, layout: &ForceLayout, asleep: O
         cloth.spring_force = vec![Vec3::ZERO; total];
     }
     let (ns, nb) = (layout.stretch.len(), layout.bend.len());
-    let (sf_stretch, rest) = cloth.spring_force.split_at_mut(ns);
-    let (sf_bend, sf_seam) = rest.split_at_mut(nb);
+    let (sf_springs, sf_seam) = cloth.spring_force.split_at_mut(ns + nb);
     let (pos, vel) = (&cloth.pos[..], &cloth.vel[..]);
-    spring_rows_pass(
-        &layout.stretch,
-        sf_stretch,
-        pos,
-        vel,
-        p.stretch_stiffness_n_per_m,
-        true,
-        asleep,
-    );
-    spring_rows_pass(
-        &layout.bend,
-        sf_bend,
-        pos,
-        vel,
-        p.bend_stiffness_n_per_m,
-        false,
-        asleep,
-    );
+    let (k_stretch, k_bend) = (p.stretch_stiffness_n_per_m, p.bend_stiffness_n_per_m);
+    // stretch and bend springs in one parallel pass (one synchronisation per step, not two)
+    sf_springs
+        .par_chunks_mut(CHUNK)
+        .enumerate()
+        .for_each(|(ci, out)| {
+            let (s0, s1) = (ci * CHUNK, ci * CHUNK + out.len());
+            let (a0, a1) = (s0.min(ns), s1.min(ns));
+            let (tension, rest) = out.split_at_mut(a1 - a0);
+            let rows = &layout.stretch[a0..a1];
+            spring_rows(rows, tension, pos, vel, k_stretch, true, asleep);
+            let b0 = s0.max(ns);
+            if s1 > b0 {
+                let rows = &layout.bend[b0 - ns..s1 - ns];
+                spring_rows(rows, rest, pos, vel, k_bend, false, asleep);
+            }
+        });
     let (ks, fmax) = (p.seam_stiffness_n_per_m, p.seam_max_force_n);
     for (f, &[i, j]) in sf_seam.iter_mut().zip(&layout.seams) {
         let d = pos[j as usize] - pos[i as usize];
