@@ -367,8 +367,14 @@ pub fn continuous_contact(maps: &BodyMaps, prev: Vec3, p: Vec3) -> Contact {
         0.0
     };
     let fallback_n = if len > 0.0 { -motion / len } else { Vec3::Y };
+    let point = prev + motion * t;
+    // The walk compares pixel depths, Eq. (4) the bilinear surface: on a grazing segment the
+    // backed-off point can still test inside; then leave along z like a particle already in.
+    if is_inside(maps, point) {
+        return nearest_z(maps, p, motion);
+    }
     Contact {
-        point: prev + motion * t,
+        point,
         normal: normal_or(maps, side, c.px, c.py, fallback_n),
         side,
         t,
