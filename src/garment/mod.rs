@@ -108,6 +108,9 @@ pub fn panel_curves(panel: &pattern::Panel) -> Vec<EdgeCurve> {
         .collect()
 }
 
+/// Most particles a garment may have (a full-length dress at 2 mm spacing is about 400 000).
+pub const MAX_GARMENT_PARTICLES: usize = 2_000_000;
+
 /// Loads, meshes, places and fits a pattern file; `params.particle_spacing_m` sets the mesh size.
 pub fn load_garment(path: &Path, body: &Aabb, params: &SimParams) -> Result<Garment, PatternError> {
     let pattern = read_pattern(path)?;
@@ -193,6 +196,29 @@ pub fn build_garment_with(
         let n = counts[s.a.panel][s.a.edge].max(counts[s.b.panel][s.b.edge]);
         counts[s.a.panel][s.a.edge] = n;
         counts[s.b.panel][s.b.edge] = n;
+    }
+    // Refuse patterns whose mesh would be absurdly large (a damaged file, wrong units) before
+    // sampling or meshing anything: boundary samples plus the interior particles the area needs.
+    let mut estimate = 0.0f64;
+    for (pi, panel) in pattern.panels.iter().enumerate() {
+        let boundary: f64 = counts[pi].iter().map(|&n| n as f64).sum();
+        let area_m2 = curve::loop_signed_area(&curves[pi]).abs() / (u * u);
+        let interior = area_m2 / (spacing_m * spacing_m) * 2.0 / 3f64.sqrt();
+        let panel_particles = boundary
+            + if interior.is_finite() {
+                interior
+            } else {
+                f64::MAX
+            };
+        estimate += panel_particles;
+        if estimate > MAX_GARMENT_PARTICLES as f64 {
+            return Err(mesh_err(
+                &panel.name,
+                format!(
+                    "the pattern would need about {estimate:.3e} particles at {spacing_m} m spacing ({area_m2:.3e} m² in this panel), more than {MAX_GARMENT_PARTICLES}; check units_in_meter and the vertex coordinates"
+                ),
+            ));
+        }
     }
 
     let mut g = Garment {

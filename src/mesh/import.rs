@@ -198,6 +198,12 @@ pub enum ImportError {
 /// one (transformed by the normal matrix), else they are computed (area weighted, welded).
 pub fn load_mesh(path: &Path, units: Units) -> Result<LoadedMesh, ImportError> {
     let bytes = read_file(path)?;
+    load_mesh_bytes(path, &bytes, units)
+}
+
+/// [`load_mesh`] on the bytes of a file already in memory: `path` names it in messages, picks
+/// the format by its extension and anchors relative glTF buffer URIs (the fuzz tests' entry).
+pub fn load_mesh_bytes(path: &Path, bytes: &[u8], units: Units) -> Result<LoadedMesh, ImportError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
@@ -211,15 +217,15 @@ pub fn load_mesh(path: &Path, units: Units) -> Result<LoadedMesh, ImportError> {
                     path: path.into(),
                     reason: format!(
                         "extension .{ext} but the file does not start with the GLB magic \"glTF\" ({})",
-                        describe_magic(&bytes)
+                        describe_magic(bytes)
                     ),
                 });
             }
-            gltf_load(path, &bytes)?
+            gltf_load(path, bytes)?
         }
-        "gltf" => gltf_load(path, &bytes)?,
-        "obj" => obj_load(path, &bytes)?,
-        _ if is_glb_magic => gltf_load(path, &bytes)?,
+        "gltf" => gltf_load(path, bytes)?,
+        "obj" => obj_load(path, bytes)?,
+        _ if is_glb_magic => gltf_load(path, bytes)?,
         "fbx" | "dae" | "blend" | "stl" | "ply" | "usd" | "usdz" | "3ds" | "abc" => {
             return Err(ImportError::NotAMeshFormat {
                 path: path.into(),
@@ -232,7 +238,7 @@ pub fn load_mesh(path: &Path, units: Units) -> Result<LoadedMesh, ImportError> {
             return Err(ImportError::NotAMeshFormat {
                 path: path.into(),
                 reason: if ext.is_empty() {
-                    format!("no file extension, content {}", describe_magic(&bytes))
+                    format!("no file extension, content {}", describe_magic(bytes))
                 } else {
                     format!("unknown extension .{ext}")
                 },
@@ -1147,6 +1153,11 @@ impl GltfCtx<'_> {
     }
 }
 
+/// Most components an accessor without a bufferView may declare (32 Mi values, 256 MiB as
+/// f64): its count is not backed by file data, so a damaged file could otherwise ask for
+/// gigabytes.
+const MAX_IMPLICIT_VALUES: usize = 1 << 25;
+
 /// An accessor's elements as f64 components (normalised integers already mapped to [-1, 1]).
 struct AccessorData {
     values: Vec<f64>,
@@ -1285,7 +1296,18 @@ fn read_accessor(acc: &gltf::Accessor, buffers: &[&[u8]]) -> Result<AccessorData
             let stride = view.stride().unwrap_or(elem);
             read_elems(data, acc.offset(), stride, count, dims, csize, &comp)?
         }
-        None => vec![0.0; count.saturating_mul(dims)],
+        None => {
+            // no bufferView: all zeros (then sparse values); the count alone sets the size, so
+            // refuse absurd ones before allocating
+            let n = count.saturating_mul(dims);
+            if n > MAX_IMPLICIT_VALUES {
+                return Err(format!(
+                    "{count} elements without a bufferView exceed the limit of {} values",
+                    MAX_IMPLICIT_VALUES
+                ));
+            }
+            vec![0.0; n]
+        }
     };
     if let Some(sp) = acc.sparse() {
         let n = sp.count();
