@@ -370,14 +370,25 @@ fn swept_contact(maps: &BodyMaps, prev: Vec3, p: Vec3, allow_fallback: bool) -> 
         best?
     };
     let len = motion.length();
-    let t = if len > 0.0 {
+    let mut t = if len > 0.0 {
         (c.t - BACKOFF_M / len).max(0.0)
     } else {
         0.0
     };
     let fallback_n = if len > 0.0 { -motion / len } else { Vec3::Y };
+    let mut point = prev + motion * t;
+    // The walk compares pixel depths, Eq. (4) the bilinear surface: on a grazing segment the
+    // backed-off point can still test inside. A particle inside at P then leaves along z like
+    // one already in (the caller's nearest_z); one passing through a thin part stops at P'.
+    if is_inside(maps, point) {
+        if allow_fallback || is_inside(maps, prev) {
+            return None;
+        }
+        point = prev;
+        t = 0.0;
+    }
     Some(Contact {
-        point: prev + motion * t,
+        point,
         normal: normal_or(maps, side, c.px, c.py, fallback_n),
         side,
         t,

@@ -460,14 +460,23 @@ impl<'a> Lookup<'a> {
             best?
         };
         let len = motion.length();
-        let t = if len > 0.0 {
+        let mut t = if len > 0.0 {
             (c.t - BACKOFF_M / len).max(0.0)
         } else {
             0.0
         };
         let fallback_n = if len > 0.0 { -motion / len } else { Vec3::Y };
+        let mut point = prev + motion * t;
+        // `detect::swept_contact`: a backed-off point that Eq. (4) still finds inside
+        if self.is_inside(point) {
+            if allow_fallback || self.is_inside(prev) {
+                return None;
+            }
+            point = prev;
+            t = 0.0;
+        }
         Some(Contact {
-            point: prev + motion * t,
+            point,
             normal: self.normal_or(side, c.px, c.py, fallback_n),
             side: SIDES[side],
             t,
