@@ -196,6 +196,8 @@ struct Worker {
     revision: u64,
     scene_revision: u64,
     message: Option<(u64, String)>,
+    /// The last divergence-guard message published (so each is shown once).
+    stability_news: Option<String>,
     commands: u64,
     last_measure: Instant,
     next_frame: Instant,
@@ -220,6 +222,7 @@ impl Worker {
             revision: 0,
             scene_revision: 0,
             message: None,
+            stability_news: None,
             commands: 0,
             last_measure: Instant::now(),
             next_frame: Instant::now(),
@@ -407,6 +410,17 @@ impl Worker {
                 rayon::join(|| one(a), || one(b));
             }
             lanes => lanes.iter_mut().for_each(one),
+        }
+        // the divergence guard's news (a rolled-back step, or stepping stopped), once each
+        let news = self
+            .lanes
+            .iter()
+            .filter_map(|l| l.sim.stability_message().map(|m| format!("{}: {m}", l.mode.name())))
+            .next();
+        if news.is_some() && news != self.stability_news {
+            let n = self.message.as_ref().map(|m| m.0 + 1).unwrap_or(0);
+            self.message = news.clone().map(|m| (n, m));
+            self.stability_news = news;
         }
         if self.lanes.iter().any(|l| l.sim.cloth.has_nan()) {
             self.playing = false;
