@@ -12,6 +12,7 @@
 
 pub mod model;
 pub mod picture;
+pub mod timing;
 pub mod ui;
 pub mod worker;
 
@@ -61,6 +62,19 @@ fn env_seconds(name: &str) -> Option<Duration> {
         .map(Duration::from_secs_f64)
 }
 
+/// `TRYON_WINDOW_SIZE=WIDTHxHEIGHT` (logical pixels), e.g. `1280x720`.
+fn env_window_size() -> Option<(u32, u32)> {
+    let v = std::env::var("TRYON_WINDOW_SIZE").ok()?;
+    let (w, h) = v.trim().split_once(['x', 'X'])?;
+    let (w, h) = (w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?);
+    if (1..=16384).contains(&w) && (1..=16384).contains(&h) {
+        Some((w, h))
+    } else {
+        eprintln!("tryon: ignoring TRYON_WINDOW_SIZE={v}: each side must be 1..=16384");
+        None
+    }
+}
+
 /// Opens the viewer window and runs until it is closed.
 ///
 /// Fails with a clear message (instead of winit's panic) when there is no display, pointing to
@@ -104,6 +118,12 @@ pub fn run(opts: AppOptions) -> anyhow::Result<()> {
     event_loop
         .run_app(&mut app)
         .context("the window event loop failed")?;
+    if let Some(w) = app.win.as_ref() {
+        if w.timing.mode != timing::TimingMode::Off {
+            // the first redraws compile shaders and upload the scene: leave them out
+            eprint!("{}", w.timing.summary(5));
+        }
+    }
     match app.error {
         Some(e) => Err(e),
         None => Ok(()),
@@ -119,11 +139,47 @@ struct App {
     error: Option<anyhow::Error>,
 }
 
-/// Format of the view egui samples a lane texture through (see `LaneView::egui_view`).
-const EGUI_VIEW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+/// How the lanes' pictures reach the window.
+///
+/// egui's shader costs lavapipe about 0.3 µs of CPU per fragment (it runs both sides of the
+/// shader's branches, including the manual-filtering path with integer modulo), so drawing a
+/// 1000 × 720 picture as an egui image cost about 230 ms of rasteriser CPU a frame. When the
+/// surface allows it the picture is instead copied into the swapchain image (a memcpy) before
+/// egui draws the panels over it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct LaneFormats {
+    /// Storage format of the lane textures (gamma-encoded bytes: what egui and the surface
+    /// expect).
+    storage: wgpu::TextureFormat,
+    /// Format the scene renders through (the sRGB view of `storage`: shaders output linear).
+    render: wgpu::TextureFormat,
+    /// Lanes are copied into the surface (else egui draws them as images).
+    direct: bool,
+}
 
-/// One simulation's image: its own renderer (own cloth buffers) drawing into a texture that
-/// egui shows.
+impl LaneFormats {
+    fn for_surface(format: wgpu::TextureFormat, copy_dst: bool) -> LaneFormats {
+        let storage = format.remove_srgb_suffix();
+        let render = storage.add_srgb_suffix();
+        if render != storage {
+            LaneFormats {
+                storage,
+                render,
+                direct: copy_dst,
+            }
+        } else {
+            // no sRGB twin (e.g. a 10-bit surface): render to RGBA8 and let egui draw it
+            LaneFormats {
+                storage: wgpu::TextureFormat::Rgba8Unorm,
+                render: OFFSCREEN_FORMAT,
+                direct: false,
+            }
+        }
+    }
+}
+
+/// One simulation's image: its own renderer (own cloth buffers) drawing into a texture that is
+/// copied into the window (or, where the surface cannot be copied to, shown by egui).
 struct LaneView {
     renderer: SceneRenderer,
     texture: wgpu::Texture,
@@ -144,11 +200,12 @@ impl LaneView {
     fn new(
         gpu: &Gpu,
         egui_renderer: &mut egui_wgpu::Renderer,
+        formats: LaneFormats,
         samples: u32,
         (w, h): (u32, u32),
     ) -> anyhow::Result<LaneView> {
-        let renderer = SceneRenderer::new(gpu, OFFSCREEN_FORMAT, samples)?;
-        let (texture, view, targets) = Self::textures(gpu, samples, w, h);
+        let renderer = SceneRenderer::new(gpu, formats.render, samples)?;
+        let (texture, view, targets) = Self::textures(gpu, formats, samples, w, h);
         let tex_id = egui_renderer.register_native_texture(
             &gpu.device,
             &Self::egui_view(&texture),
@@ -168,6 +225,7 @@ impl LaneView {
 
     fn textures(
         gpu: &Gpu,
+        formats: LaneFormats,
         samples: u32,
         w: u32,
         h: u32,
@@ -182,32 +240,42 @@ impl LaneView {
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
-            format: OFFSCREEN_FORMAT,
+            format: formats.storage,
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::TEXTURE_BINDING
                 | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[EGUI_VIEW_FORMAT],
+            view_formats: &[formats.render],
         });
-        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-        let targets = RenderTargets::new(gpu, OFFSCREEN_FORMAT, samples, w, h);
+        let view = texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("lane colour (sRGB view)"),
+            format: Some(formats.render),
+            ..Default::default()
+        });
+        let targets = RenderTargets::new(gpu, formats.render, samples, w, h);
         (texture, view, targets)
     }
 
-    /// The view egui samples: the same bytes read without sRGB decoding, because egui works on
+    /// The view egui samples: the stored bytes without sRGB decoding, because egui works on
     /// gamma-encoded colours (sampling the sRGB view would hand it linear values: too dark).
     fn egui_view(texture: &wgpu::Texture) -> wgpu::TextureView {
         texture.create_view(&wgpu::TextureViewDescriptor {
             label: Some("lane colour for egui"),
-            format: Some(EGUI_VIEW_FORMAT),
             ..Default::default()
         })
     }
 
-    fn resize(&mut self, gpu: &Gpu, egui_renderer: &mut egui_wgpu::Renderer, (w, h): (u32, u32)) {
+    fn resize(
+        &mut self,
+        gpu: &Gpu,
+        egui_renderer: &mut egui_wgpu::Renderer,
+        formats: LaneFormats,
+        (w, h): (u32, u32),
+    ) {
         if (self.texture.width(), self.texture.height()) == (w, h) {
             return;
         }
-        let (texture, view, targets) = Self::textures(gpu, self.renderer.sample_count(), w, h);
+        let (texture, view, targets) =
+            Self::textures(gpu, formats, self.renderer.sample_count(), w, h);
         egui_renderer.update_egui_texture_from_wgpu_texture(
             &gpu.device,
             &Self::egui_view(&texture),
@@ -221,6 +289,41 @@ impl LaneView {
     }
 }
 
+/// Copies a lane's picture into `dst` with its top-left corner at pixel (`x`, `y`), clipped
+/// to `dst`.
+fn copy_lane(
+    encoder: &mut wgpu::CommandEncoder,
+    src: &wgpu::Texture,
+    dst: &wgpu::Texture,
+    x: u32,
+    y: u32,
+) {
+    let w = src.width().min(dst.width().saturating_sub(x));
+    let h = src.height().min(dst.height().saturating_sub(y));
+    if w == 0 || h == 0 {
+        return;
+    }
+    encoder.copy_texture_to_texture(
+        wgpu::TexelCopyTextureInfo {
+            texture: src,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyTextureInfo {
+            texture: dst,
+            mip_level: 0,
+            origin: wgpu::Origin3d { x, y, z: 0 },
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::Extent3d {
+            width: w,
+            height: h,
+            depth_or_array_layers: 1,
+        },
+    );
+}
+
 /// Everything that exists once the window does.
 struct WindowState {
     window: Arc<Window>,
@@ -228,6 +331,7 @@ struct WindowState {
     config: wgpu::SurfaceConfiguration,
     gpu: Gpu,
     lanes: Vec<LaneView>,
+    lane_formats: LaneFormats,
     samples: u32,
     egui_ctx: egui::Context,
     egui_state: egui_winit::State,
@@ -239,8 +343,11 @@ struct WindowState {
     saved: Settings,
     repaint_at: Option<Instant>,
     frame_times: std::collections::VecDeque<Instant>,
-    /// `TRYON_TIMING` is set: print each redraw's phases to stderr.
-    timing_log: bool,
+    /// Redraw phases and counters (`TRYON_TIMING` prints them).
+    timing: timing::FrameTimes,
+    /// `TRYON_SPIN_DEG_PER_S`: the camera turns by itself at this rate (benchmarks: every
+    /// redraw re-renders the scene, as while the user orbits).
+    spin_deg_per_s: Option<f32>,
 }
 
 impl WindowState {
@@ -249,7 +356,10 @@ impl WindowState {
         opts: &AppOptions,
         proxy: winit::event_loop::EventLoopProxy<UserEvent>,
     ) -> anyhow::Result<WindowState> {
-        let (w, h) = opts.window_size.unwrap_or((1600, 960));
+        let (w, h) = opts
+            .window_size
+            .or_else(env_window_size)
+            .unwrap_or((1600, 960));
         let attrs = Window::default_attributes()
             .with_title("tryon: image-space cloth–body collision")
             .with_inner_size(winit::dpi::LogicalSize::new(w, h));
@@ -272,7 +382,7 @@ impl WindowState {
             .formats
             .iter()
             .copied()
-            .find(|f| f.is_srgb())
+            .find(|f| !f.is_srgb())
             .or_else(|| caps.formats.first().copied())
             .context("the window surface offers no colour format")?;
         let size = window.inner_size();
@@ -281,8 +391,14 @@ impl WindowState {
         } else {
             wgpu::PresentMode::Fifo
         };
+        let lane_formats =
+            LaneFormats::for_surface(format, caps.usages.contains(wgpu::TextureUsages::COPY_DST));
         let config = wgpu::SurfaceConfiguration {
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            usage: if lane_formats.direct {
+                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_DST
+            } else {
+                wgpu::TextureUsages::RENDER_ATTACHMENT
+            },
             format,
             width: size.width.max(1),
             height: size.height.max(1),
@@ -297,9 +413,15 @@ impl WindowState {
             color_space: wgpu::SurfaceColorSpace::Auto,
         };
         surface.configure(&gpu.device, &config);
-        let settings = Settings::load();
+        let fresh = Settings::path().is_none_or(|p| !p.exists());
+        let mut settings = Settings::load();
+        if fresh && gpu.adapter.get_info().device_type == wgpu::DeviceType::Cpu {
+            // 4× MSAA multiplies lavapipe's scene cost about five times (110 vs 21 ms of
+            // rasteriser CPU at 1000 × 720): off by default on software adapters
+            settings.msaa = false;
+        }
         let samples = if settings.msaa {
-            supported_samples(&gpu, OFFSCREEN_FORMAT, 4)
+            supported_samples(&gpu, lane_formats.render, 4)
         } else {
             1
         };
@@ -315,6 +437,8 @@ impl WindowState {
         let egui_renderer =
             egui_wgpu::Renderer::new(&gpu.device, format, egui_wgpu::RendererOptions::default());
         let saved = settings.clone();
+        let mut ui = ui::UiState::default();
+        ui.lanes_direct = lane_formats.direct;
         let wake: Box<dyn Fn() + Send> = Box::new(move || {
             let _ = proxy.send_event(UserEvent::Snapshot);
         });
@@ -331,18 +455,23 @@ impl WindowState {
             config,
             gpu,
             lanes: Vec::new(),
+            lane_formats,
             samples,
             egui_ctx,
             egui_state,
             egui_renderer,
             model,
-            ui: ui::UiState::default(),
+            ui,
             last_frame: Instant::now(),
             last_save: Instant::now(),
             saved,
             repaint_at: None,
             frame_times: std::collections::VecDeque::new(),
-            timing_log: std::env::var_os("TRYON_TIMING").is_some(),
+            timing: timing::FrameTimes::new(timing::TimingMode::from_env()),
+            spin_deg_per_s: std::env::var("TRYON_SPIN_DEG_PER_S")
+                .ok()
+                .and_then(|s| s.parse::<f32>().ok())
+                .filter(|v| v.is_finite() && *v != 0.0),
         })
     }
 
@@ -359,6 +488,12 @@ impl WindowState {
     /// screenshot when one was asked for.
     fn redraw(&mut self) -> anyhow::Result<()> {
         let now = Instant::now();
+        let (interval, cpu_ms, wait_ms) = self.timing.start(now);
+        if let (Some(rate), Some(d)) = (self.spin_deg_per_s, interval) {
+            self.model
+                .camera
+                .orbit(-rate.to_radians() * d.as_secs_f32() / 0.008, 0.0);
+        }
         self.last_frame = now;
         // frames per second over the last two seconds of redraws
         self.frame_times.push_back(now);
@@ -378,7 +513,7 @@ impl WindowState {
             };
         }
         let t_poll = Instant::now();
-        self.model.poll();
+        let draping = self.model.poll();
         let poll_ms = t_poll.elapsed().as_secs_f64() * 1e3;
         // UI pass
         let raw = self.egui_state.take_egui_input(&self.window);
@@ -396,7 +531,7 @@ impl WindowState {
         let t_render = Instant::now();
         // MSAA toggle: rebuild the lane renderers
         let want = if self.model.settings.msaa {
-            supported_samples(&self.gpu, OFFSCREEN_FORMAT, 4)
+            supported_samples(&self.gpu, self.lane_formats.render, 4)
         } else {
             1
         };
@@ -422,12 +557,18 @@ impl WindowState {
         }
         while self.lanes.len() < wanted {
             let size = sizes.get(self.lanes.len()).copied().unwrap_or((64, 64));
-            let l = LaneView::new(&self.gpu, &mut self.egui_renderer, self.samples, size)?;
+            let l = LaneView::new(
+                &self.gpu,
+                &mut self.egui_renderer,
+                self.lane_formats,
+                self.samples,
+                size,
+            )?;
             self.lanes.push(l);
         }
         for (i, l) in self.lanes.iter_mut().enumerate() {
             if let Some(&size) = sizes.get(i) {
-                l.resize(&self.gpu, &mut self.egui_renderer, size);
+                l.resize(&self.gpu, &mut self.egui_renderer, self.lane_formats, size);
             }
         }
         self.ui.lane_textures = self.lanes.iter().map(|l| l.tex_id).collect();
@@ -448,6 +589,7 @@ impl WindowState {
             self.model.frame_camera = false;
         }
         let revision = self.model.snapshot.as_ref().map(|s| s.revision);
+        let mut scene_passes = 0u32;
         let mut encoder = self
             .gpu
             .device
@@ -458,6 +600,7 @@ impl WindowState {
             if l.avatar_revision != self.model.avatar_revision {
                 l.renderer.set_avatar(&self.gpu, Some(&self.model.body));
                 l.avatar_revision = self.model.avatar_revision;
+                self.timing.avatar_uploads += 1;
                 l.drawn = None;
             }
             let rev = revision.unwrap_or(u64::MAX - 1);
@@ -469,6 +612,7 @@ impl WindowState {
                     colliding: &c.in_contact,
                 });
                 l.renderer.set_cloth(&self.gpu, cloth);
+                self.timing.cloth_uploads += 1;
                 l.drawn = None;
             }
             // the texture keeps its picture: draw only when something in it changed
@@ -481,6 +625,7 @@ impl WindowState {
                 continue;
             }
             l.drawn = Some(key);
+            scene_passes += 1;
             l.renderer.render(
                 &self.gpu,
                 &mut encoder,
@@ -492,6 +637,22 @@ impl WindowState {
             );
         }
         let record_ms = t_render.elapsed().as_secs_f64() * 1e3;
+        let gpu_diag = self.timing.mode == timing::TimingMode::Gpu;
+        let mut gpu_scene_ms = 0.0;
+        if gpu_diag {
+            // diagnostic only: the scene passes alone, waited for
+            let c = timing::CpuSample::now();
+            self.gpu.queue.submit([encoder.finish()]);
+            self.gpu.wait()?;
+            gpu_scene_ms = timing::CpuSample::now().since_ms(&c).0[1];
+            encoder = self
+                .gpu
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("egui encoder"),
+                });
+        }
+        let t_tess = Instant::now();
         let prims = self.egui_ctx.tessellate(out.shapes, ppp);
         // epaint panics (debug builds) when a TexturesDelta is dropped unconsumed: drain it
         let mut textures = out.textures_delta;
@@ -507,7 +668,7 @@ impl WindowState {
             self.egui_renderer.free_texture(id);
         }
         let t_acquire = Instant::now();
-        let tess_ms = (t_acquire - t_render).as_secs_f64() * 1e3 - record_ms;
+        let tess_ms = (t_acquire - t_tess).as_secs_f64() * 1e3;
         let frame = match self.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(f)
             | wgpu::CurrentSurfaceTexture::Suboptimal(f) => f,
@@ -549,14 +710,54 @@ impl WindowState {
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D2,
                 format: self.config.format,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::COPY_SRC
+                    | wgpu::TextureUsages::COPY_DST,
                 view_formats: &[],
             })
         });
         let shot_view = window_shot
             .as_ref()
             .map(|t| t.create_view(&wgpu::TextureViewDescriptor::default()));
-        for target in std::iter::once(&view).chain(shot_view.as_ref()) {
+        let lane_origins: Vec<(u32, u32)> = self
+            .ui
+            .lane_rects
+            .iter()
+            .map(|r| {
+                (
+                    (r.min.x * ppp).round().max(0.0) as u32,
+                    (r.min.y * ppp).round().max(0.0) as u32,
+                )
+            })
+            .collect();
+        let targets = std::iter::once((&view, &frame.texture))
+            .chain(shot_view.as_ref().zip(window_shot.as_ref()));
+        for (target, target_texture) in targets {
+            let load = if self.lane_formats.direct {
+                // clear, then the lanes' pictures copied in, then egui's panels over them
+                drop(encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("window clear"),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view: target,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })],
+                    depth_stencil_attachment: None,
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                }));
+                for (l, &(x, y)) in self.lanes.iter().zip(&lane_origins) {
+                    copy_lane(&mut encoder, &l.texture, target_texture, x, y);
+                }
+                wgpu::LoadOp::Load
+            } else {
+                wgpu::LoadOp::Clear(wgpu::Color::BLACK)
+            };
             let pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("egui pass"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -564,7 +765,7 @@ impl WindowState {
                     depth_slice: None,
                     resolve_target: None,
                     ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        load,
                         store: wgpu::StoreOp::Store,
                     },
                 })],
@@ -576,20 +777,40 @@ impl WindowState {
             let mut pass = pass.forget_lifetime();
             self.egui_renderer.render(&mut pass, &prims, &screen);
         }
+        let c_submit = if gpu_diag {
+            timing::CpuSample::now()
+        } else {
+            timing::CpuSample::default()
+        };
         self.gpu
             .queue
             .submit(extra.into_iter().chain([encoder.finish()]));
+        let mut gpu_egui_ms = 0.0;
+        if gpu_diag {
+            self.gpu.wait()?;
+            gpu_egui_ms = timing::CpuSample::now().since_ms(&c_submit).0[1];
+        }
         let t_present = Instant::now();
         self.window.pre_present_notify();
         self.gpu.queue.present(frame);
         let render_ms = t_render.elapsed().as_secs_f64() * 1e3;
         let present_ms = t_present.elapsed().as_secs_f64() * 1e3;
-        if self.timing_log {
-            eprintln!("tryon: redraw: tessellate+textures {tess_ms:.1} ms, acquire {acquire_ms:.1} ms, present {present_ms:.1} ms");
-            eprintln!(
-                "tryon: redraw: poll {poll_ms:.1} ms, ui {ui_ms:.1} ms, scene record {record_ms:.1} ms, total render {render_ms:.1} ms"
-            );
-        }
+        self.timing.push(timing::FrameRecord {
+            interval_ms: interval.map(|d| d.as_secs_f64() * 1e3).unwrap_or(0.0),
+            poll_ms,
+            ui_ms,
+            record_ms,
+            tess_ms,
+            acquire_ms,
+            gpu_scene_ms,
+            gpu_egui_ms,
+            present_ms,
+            total_ms: now.elapsed().as_secs_f64() * 1e3,
+            scene_passes,
+            cpu_ms,
+            wait_ms,
+            draping,
+        });
         if let Some(s) = self.model.history.back_mut() {
             s.render_ms = render_ms;
         }
@@ -610,7 +831,7 @@ impl WindowState {
             .map(|v| v.repaint_delay)
             .unwrap_or(Duration::MAX);
         self.repaint_at = None;
-        if delay.is_zero() {
+        if delay.is_zero() || self.spin_deg_per_s.is_some() {
             self.window.request_redraw();
         } else if delay < Duration::from_secs(3600) {
             self.repaint_at = Some(Instant::now() + delay);
@@ -648,7 +869,12 @@ impl WindowState {
                 let mut halves = Vec::new();
                 let lanes = self.model.lanes();
                 for (i, l) in self.lanes.iter().enumerate() {
-                    let bytes = crate::gpu::read_texture(&self.gpu, &l.texture, 4)?;
+                    let mut bytes = crate::gpu::read_texture(&self.gpu, &l.texture, 4)?;
+                    if l.texture.format().remove_srgb_suffix() == wgpu::TextureFormat::Bgra8Unorm {
+                        for px in bytes.chunks_exact_mut(4) {
+                            px.swap(0, 2);
+                        }
+                    }
                     let mut img =
                         image::RgbaImage::from_raw(l.texture.width(), l.texture.height(), bytes)
                             .ok_or_else(|| anyhow::anyhow!("readback has the wrong size"))?;

@@ -70,6 +70,9 @@ pub struct UiState {
     pub lane_rects: Vec<Rect>,
     /// Texture of each simulation's image, registered by the shell.
     pub lane_textures: Vec<egui::TextureId>,
+    /// The shell copies the images into the window itself (egui must leave their rects
+    /// untouched); else egui draws `lane_textures`.
+    pub lanes_direct: bool,
     /// Smoothed frames per second.
     pub fps: f64,
     /// A screenshot was asked for (button, F12 / Ctrl+S, or `TRYON_SCREENSHOT_AFTER_S`).
@@ -91,6 +94,7 @@ impl Default for UiState {
             view_rect: Rect::NOTHING,
             lane_rects: Vec::new(),
             lane_textures: Vec::new(),
+            lanes_direct: false,
             fps: 0.0,
             screenshot_requested: false,
             screenshot_dir_text: None,
@@ -249,11 +253,13 @@ fn view_images(ui: &mut egui::Ui, model: &Model, st: &mut UiState, rect: Rect) {
         vec![rect]
     };
     let painter = ui.painter_at(rect);
-    painter.rect_filled(rect, 0.0, Color32::from_rgb(30, 30, 34));
-    let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
-    for (i, r) in st.lane_rects.iter().enumerate() {
-        if let Some(id) = st.lane_textures.get(i) {
-            painter.image(*id, *r, uv, Color32::WHITE);
+    if !st.lanes_direct {
+        painter.rect_filled(rect, 0.0, Color32::from_rgb(30, 30, 34));
+        let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
+        for (i, r) in st.lane_rects.iter().enumerate() {
+            if let Some(id) = st.lane_textures.get(i) {
+                painter.image(*id, *r, uv, Color32::WHITE);
+            }
         }
     }
     if n != 2 {
