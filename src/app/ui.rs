@@ -9,7 +9,7 @@ use super::model::{Command, Model};
 use crate::collide::maps::{BodyMaps, FAR};
 use crate::collide::preview::{map_rgb, MapPicture};
 use crate::collide::Side;
-use crate::params::{CollisionMode, SimParams};
+use crate::params::{CollisionMode, Integrator, SimParams, XPBD_SUBSTEPS_RANGE};
 use crate::scene::GarmentSpec;
 use egui::{Color32, ColorImage, Pos2, Rect, TextureHandle, TextureOptions, Vec2};
 use std::path::PathBuf;
@@ -417,12 +417,38 @@ fn controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds: &mut V
                     .text("max time step (ms)"),
             );
             p.max_step_s = dt_ms / 1000.0;
+            ui.horizontal(|ui| {
+                ui.label("integrator");
+                ui.selectable_value(&mut p.integrator, Integrator::ExplicitEuler, "explicit")
+                    .on_hover_text("the paper's symplectic Euler, step from the stability bound");
+                ui.selectable_value(&mut p.integrator, Integrator::Xpbd, "XPBD")
+                    .on_hover_text(
+                        "XPBD with small steps: same springs and collision, fewer steps",
+                    );
+            });
+            if p.integrator == Integrator::Xpbd {
+                let (lo, hi) = XPBD_SUBSTEPS_RANGE;
+                ui.add(
+                    egui::Slider::new(&mut p.xpbd_substeps, lo..=hi.min(200))
+                        .logarithmic(true)
+                        .text("XPBD substeps / frame"),
+                );
+            }
+            let mut sleep_mm_s = p.sleep_speed_m_per_s * 1000.0;
+            ui.add(
+                egui::Slider::new(&mut sleep_mm_s, 0.0..=50.0).text("sleep below (mm/s, 0 = off)"),
+            )
+            .on_hover_text("particles that stay slower than this stop being stepped until touched");
+            p.sleep_speed_m_per_s = sleep_mm_s / 1000.0;
             if let Some(l) = model.lanes().first() {
                 ui.label(format!(
                     "step {:.3} ms × {} per frame",
                     l.last_frame.dt_s * 1000.0,
                     l.last_frame.substeps
                 ));
+                if l.last_frame.asleep > 0 {
+                    ui.label(format!("{} particles asleep", l.last_frame.asleep));
+                }
             }
         });
     if p != model.settings.params {

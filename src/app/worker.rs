@@ -415,7 +415,11 @@ impl Worker {
         let news = self
             .lanes
             .iter()
-            .filter_map(|l| l.sim.stability_message().map(|m| format!("{}: {m}", l.mode.name())))
+            .filter_map(|l| {
+                l.sim
+                    .stability_message()
+                    .map(|m| format!("{}: {m}", l.mode.name()))
+            })
             .next();
         if news.is_some() && news != self.stability_news {
             let n = self.message.as_ref().map(|m| m.0 + 1).unwrap_or(0);
