@@ -606,3 +606,17 @@ fn oversized_pattern_is_an_error_not_a_hang() {
     assert!(e.contains("particles"), "{e}");
     assert!(t0.elapsed() < SLOW);
 }
+
+/// Regression (fuzz_pattern aborted with a 288 PB allocation in `wrap::wrap_family`): a panel
+/// translated a million kilometres away made the wrap bin its family over that span.
+#[test]
+fn far_translated_panel_does_not_abort() {
+    let path = root().join("garments/skirt.json");
+    let mut v: Value = serde_json::from_slice(&std::fs::read(&path).expect("skirt")).expect("json");
+    v["pattern"]["panels"]["skirt_back"]["translation"] = serde_json::json!([-34.0, 1e11, -17.0]);
+    let text = serde_json::to_string(&v).expect("json");
+    let t0 = Instant::now();
+    let r = catch_unwind(AssertUnwindSafe(|| pattern_check(text.as_bytes())));
+    assert!(r.is_ok(), "panicked");
+    assert!(t0.elapsed() < SLOW);
+}

@@ -31,6 +31,9 @@ use glam::{DMat3, DVec2, DVec3};
 
 /// Height bin along a family's axis, pattern units (cm).
 pub const BIN_CM: f64 = 1.0;
+
+/// Most bins one wrapped family may span (1 km at [`BIN_CM`]).
+const MAX_WRAP_BINS: f64 = 100_000.0;
 /// Front (or back) intervals closer than this at one height merge into one side (unless their
 /// facing ends are sewn to the other side, like the inseams of two trouser legs), cm. Intervals
 /// whose facing ends are sewn to each other always merge.
@@ -216,7 +219,13 @@ fn wrap_family(points: &mut [DVec3], panels: &[PanelPlacement], fam: &Family) {
     if s_max.partial_cmp(&s_min) != Some(std::cmp::Ordering::Greater) {
         return;
     }
-    let nbins = ((s_max - s_min) / BIN_CM).ceil() as usize + 1;
+    // a family kilometres long (a damaged translation or unit) is left unwrapped rather than
+    // binned: the bin count would otherwise be unbounded
+    let span_bins = (s_max - s_min) / BIN_CM;
+    if span_bins.is_nan() || span_bins > MAX_WRAP_BINS {
+        return;
+    }
+    let nbins = span_bins.ceil() as usize + 1;
     let s_of = |b: usize| s_min + (b as f64 + 0.5) * BIN_CM;
     let np = fam.panels.len();
     // family-local index of each global panel index

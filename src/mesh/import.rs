@@ -645,7 +645,40 @@ fn gltf_load(path: &Path, bytes: &[u8]) -> Result<RawMesh, ImportError> {
     // Validate references (indices into accessors, nodes, ...) so the typed API cannot panic.
     let mut json = document.into_json();
     json.extensions_required.clear();
-    let document = match gltf::Document::from_json(json) {
+    // gltf-json's own validation indexes `accessors[POSITION]` unchecked: check it first
+    let n_acc = json.accessors.len();
+    for (mi, m) in json.meshes.iter().enumerate() {
+        for (pi, prim) in m.primitives.iter().enumerate() {
+            let refs = prim
+                .attributes
+                .values()
+                .map(|a| a.value())
+                .chain(prim.indices.iter().map(|a| a.value()));
+            for a in refs {
+                if a >= n_acc {
+                    return Err(ImportError::Malformed {
+                        path: path.into(),
+                        format: "glTF",
+                        detail: format!(
+                            "mesh {mi} primitive {pi} refers to accessor {a} but the file has {n_acc}"
+                        ),
+                    });
+                }
+            }
+        }
+    }
+    let validated = std::panic::catch_unwind(|| gltf::Document::from_json(json));
+    let validated = match validated {
+        Ok(v) => v,
+        Err(p) => {
+            return Err(ImportError::Malformed {
+                path: path.into(),
+                format: "glTF",
+                detail: panic_text(p.as_ref()),
+            })
+        }
+    };
+    let document = match validated {
         Ok(d) => d,
         Err(gltf::Error::Validation(errs)) => {
             let list: Vec<String> = errs
