@@ -314,6 +314,32 @@ fn nearest_z(maps: &BodyMaps, p: Vec3, motion: Vec3) -> Contact {
     }
 }
 
+/// The largest segment parameter at or below `t` where `inside` is false, for a segment of
+/// `len` metres whose start (parameter 0) is outside and whose `t` is inside: steps back from
+/// `t` by [`BACKOFF_M`], doubling, until outside, then bisects ([`BISECTIONS`] times).
+pub(super) fn back_off_to_outside(inside: impl Fn(f32) -> bool, t: f32, len: f32) -> f32 {
+    let mut step = if len > 0.0 { BACKOFF_M / len } else { t };
+    let mut hi = t; // inside
+    let lo = loop {
+        let s = (t - step).max(0.0);
+        if s <= 0.0 || !inside(s) {
+            break s;
+        }
+        hi = s;
+        step *= 2.0;
+    };
+    let (mut lo, mut hi) = (lo, hi);
+    for _ in 0..BISECTIONS {
+        let mid = 0.5 * (lo + hi);
+        if inside(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    lo
+}
+
 /// The paper's continuous detection for a particle that moved from `prev` (P') to `p` (P).
 /// Returns the contact on the segment closest to P' (see the module docs for the rules).
 pub fn continuous_contact(maps: &BodyMaps, prev: Vec3, p: Vec3) -> Contact {
@@ -378,14 +404,19 @@ fn swept_contact(maps: &BodyMaps, prev: Vec3, p: Vec3, allow_fallback: bool) -> 
     let fallback_n = if len > 0.0 { -motion / len } else { Vec3::Y };
     let mut point = prev + motion * t;
     // The walk compares pixel depths, Eq. (4) the bilinear surface: on a grazing segment the
-    // backed-off point can still test inside. A particle inside at P then leaves along z like
-    // one already in (the caller's nearest_z); one passing through a thin part stops at P'.
+    // backed-off point can still test inside. With P' outside, back off further towards it to
+    // the last point Eq. (4) calls outside (on the side the particle came from). With P' inside
+    // too, a particle inside at P leaves like one already in (the caller's nearest_z), and one
+    // passing through a thin part is pushed from the crossing to the nearest surface.
     if is_inside(maps, point) {
-        if allow_fallback || is_inside(maps, prev) {
-            return None;
+        if is_inside(maps, prev) {
+            if allow_fallback {
+                return None;
+            }
+            return Some(nearest_z(maps, point, motion));
         }
-        point = prev;
-        t = 0.0;
+        t = back_off_to_outside(|s| is_inside(maps, prev + motion * s), t, len);
+        point = prev + motion * t;
     }
     Some(Contact {
         point,

@@ -469,11 +469,14 @@ impl<'a> Lookup<'a> {
         let mut point = prev + motion * t;
         // `detect::swept_contact`: a backed-off point that Eq. (4) still finds inside
         if self.is_inside(point) {
-            if allow_fallback || self.is_inside(prev) {
-                return None;
+            if self.is_inside(prev) {
+                if allow_fallback {
+                    return None;
+                }
+                return Some(self.nearest_z(point, self.images(point), motion));
             }
-            point = prev;
-            t = 0.0;
+            t = super::detect::back_off_to_outside(|s| self.is_inside(prev + motion * s), t, len);
+            point = prev + motion * t;
         }
         Some(Contact {
             point,
