@@ -121,6 +121,8 @@ enum Body {
     Plate { facing: bool },
     /// Four 16 mm thick, 12 cm long cylinders along x, 4 mm apart.
     Fingers,
+    /// The bundled mannequin (`assets/mannequin.glb`) scaled to this height, metres.
+    Mannequin(f32),
 }
 
 /// How the cloth starts.
@@ -492,12 +494,39 @@ fn cases(quick: bool) -> Vec<Case> {
             .body(Body::Sphere(50.0))
             .allow_px(1.0),
     );
+    // the bundled human mannequin itself at those sizes
+    cases.push(
+        Case::new("mannequin_1cm", d.clone(), n, f)
+            .group("scale")
+            .body(Body::Mannequin(0.01)),
+    );
+    cases.push(
+        Case::new("mannequin_100m", d.clone(), n, f)
+            .group("scale")
+            .body(Body::Mannequin(100.0))
+            .allow_px(1.0),
+    );
     cases
 }
 
-fn body_mesh(b: Body) -> TriMesh {
+fn body_mesh(b: Body) -> Result<TriMesh, String> {
     let c = Vec3::new(0.0, 1.0, 0.0);
-    match b {
+    Ok(match b {
+        Body::Mannequin(height_m) => {
+            let path = crate::scene::default_avatar_path();
+            let m = crate::mesh::import::load_mesh(&path, crate::mesh::import::Units::M)
+                .map_err(|e| format!("cannot load {}: {e}", path.display()))?
+                .mesh;
+            let bb = m.aabb();
+            let k = height_m / bb.size().y.max(1e-9);
+            let foot = Vec3::new(
+                0.5 * (bb.min.x + bb.max.x),
+                bb.min.y,
+                0.5 * (bb.min.z + bb.max.z),
+            );
+            let pos = m.positions.iter().map(|q| (*q - foot) * k).collect();
+            TriMesh::new(pos, m.triangles)
+        }
         Body::Sphere(r) => uv_sphere(Vec3::new(0.0, 1.0 * r / 0.3, 0.0), r, 96, 192),
         Body::DegenerateSphere => {
             let mut m = uv_sphere(c, 0.3, 48, 96);
@@ -535,7 +564,7 @@ fn body_mesh(b: Body) -> TriMesh {
         Body::Fingers => merged(
             &[-0.03f32, -0.01, 0.01, 0.03].map(|z| x_cylinder(c + Vec3::Z * z, 0.008, 0.12, 24)),
         ),
-    }
+    })
 }
 
 /// A g × g sheet of side `side_m` spanned by `u`, `v` from `origin`.
@@ -643,7 +672,10 @@ fn run_case_inner(case: &Case) -> (bool, Worst, String) {
     if case.params.validate().is_err() {
         notes.push("invalid input parameters were clamped".to_string());
     }
-    let body = body_mesh(case.body);
+    let body = match body_mesh(case.body) {
+        Ok(b) => b,
+        Err(e) => return (false, Worst::default(), e),
+    };
     let exact = ExactBody::new(&body);
     let bbox = body.aabb();
     let maps = match bake_cpu(&body, p.epsilon_m, p.map_size) {
