@@ -903,6 +903,9 @@ fn soak_inner(steps: u64, spacing_m: f32) -> anyhow::Result<(bool, Worst, String
     let root = crate::scene::data_root();
     let p = SimParams {
         particle_spacing_m: spacing_m,
+        // every one of the steps must really be integrated: no sleeping (a cloth at rest would
+        // take no steps and the soak would never reach its count)
+        sleep_speed_m_per_s: 0.0,
         ..SimParams::default()
     };
     let scene = crate::scene::Scene::load(
@@ -928,7 +931,17 @@ fn soak_inner(steps: u64, spacing_m: f32) -> anyhow::Result<(bool, Worst, String
     let mut frame = 0u64;
     let check_every = (steps / 10 / sim.plan().substeps as u64).max(10);
     let mut e_last = e0;
+    // a frame takes at least one step; the cap only guards against a frame that takes none
+    let max_frames = steps.saturating_mul(2);
     while sim.totals.steps < steps {
+        if frame >= max_frames {
+            notes.push(format!(
+                "no progress: {} steps after {frame} frames",
+                sim.totals.steps
+            ));
+            ok = false;
+            break;
+        }
         let fs = sim.step_frame();
         frame += 1;
         if sim.cloth.has_nan() || fs.stopped {
