@@ -129,9 +129,9 @@ pub struct SimParams {
     /// Time integrator. Default: explicit Euler (the paper's method).
     pub integrator: Integrator,
     /// XPBD substeps per frame (1..=1000), one constraint iteration each; only read when
-    /// `integrator` is XPBD. Default: 20 (on the default t-shirt: mean stretch strain within
-    /// 12 % of explicit Euler's, the same collision error, about 7x fewer steps than the
-    /// explicit bound's 143; `tryon perf --only integrator`).
+    /// `integrator` is XPBD. Default: 20 (on the default t-shirt: 7x fewer steps than the
+    /// explicit bound's 142, mean stretch strain 0.044 against explicit Euler's 0.037, the same
+    /// collision error; `tryon perf --only integrator`).
     pub xpbd_substeps: u32,
     /// Sleeping: a particle whose displacement per frame, and its neighbours', stays under this
     /// speed × frame time for a while stops being stepped until the force on it changes;

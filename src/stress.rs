@@ -481,31 +481,22 @@ fn cases(quick: bool) -> Vec<Case> {
             .group("degenerate")
             .body(Body::DegenerateSphere),
     );
-    // avatars scaled to 1 cm and 100 m (the sheet follows the body's size)
-    cases.push(
-        Case::new("avatar_1cm", d.clone(), n, f)
-            .group("scale")
-            .body(Body::Sphere(0.005)),
-    );
-    cases.push(
-        // 10 cm pixels on a 100 m body: ε = 5 mm gives no margin for the staircase
-        Case::new("avatar_100m", d.clone(), n, f)
-            .group("scale")
-            .body(Body::Sphere(50.0))
-            .allow_px(1.0),
-    );
-    // the bundled human mannequin itself at those sizes
-    cases.push(
-        Case::new("mannequin_1cm", d.clone(), n, f)
-            .group("scale")
-            .body(Body::Mannequin(0.01)),
-    );
-    cases.push(
-        Case::new("mannequin_100m", d.clone(), n, f)
-            .group("scale")
-            .body(Body::Mannequin(100.0))
-            .allow_px(1.0),
-    );
+    // avatars scaled to 1 cm and 100 m (the sheet follows the body's size): a sphere and the
+    // bundled human mannequin. 10 cm pixels on a 100 m body: ε = 5 mm gives no margin for the
+    // staircase, so one pixel of penetration is allowed there.
+    for (name, body, allow_px) in [
+        ("avatar_1cm", Body::Sphere(0.005), 0.0),
+        ("avatar_100m", Body::Sphere(50.0), 1.0),
+        ("mannequin_1cm", Body::Mannequin(0.01), 0.0),
+        ("mannequin_100m", Body::Mannequin(100.0), 1.0),
+    ] {
+        cases.push(
+            Case::new(name, d.clone(), n, f)
+                .group("scale")
+                .body(body)
+                .allow_px(allow_px),
+        );
+    }
     cases
 }
 
