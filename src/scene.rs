@@ -105,6 +105,16 @@ impl Scene {
         let units: crate::mesh::import::Units =
             units.parse().map_err(|e| anyhow::anyhow!("--units: {e}"))?;
         let loaded = load_avatar(avatar, units)?;
+        Scene::from_loaded(loaded, avatar, garment, params)
+    }
+
+    /// [`Scene::load`] with the avatar at `avatar` already loaded (its warnings are printed).
+    pub fn from_loaded(
+        loaded: crate::mesh::import::LoadedMesh,
+        avatar: &Path,
+        garment: &GarmentSpec,
+        params: &SimParams,
+    ) -> anyhow::Result<Scene> {
         for w in &loaded.warnings {
             eprintln!("tryon: warning: {w}");
         }

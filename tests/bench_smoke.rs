@@ -5,6 +5,10 @@
 #[path = "../src/cli/bench.rs"]
 #[allow(dead_code)]
 mod bench_cli;
+// bench.rs checks its output folder with the CLI's output rule (`super::output`)
+#[path = "../src/cli/output.rs"]
+#[allow(dead_code)]
+mod output;
 
 use clap::Parser;
 use std::path::Path;

@@ -414,7 +414,7 @@ impl WindowState {
         };
         surface.configure(&gpu.device, &config);
         let fresh = Settings::path().is_none_or(|p| !p.exists());
-        let mut settings = Settings::load();
+        let (mut settings, settings_warnings) = Settings::load();
         if fresh && gpu.adapter.get_info().device_type == wgpu::DeviceType::Cpu {
             // 4× MSAA multiplies lavapipe's scene cost about five times (110 vs 21 ms of
             // rasteriser CPU at 1000 × 720): off by default on software adapters
@@ -442,13 +442,16 @@ impl WindowState {
         let wake: Box<dyn Fn() + Send> = Box::new(move || {
             let _ = proxy.send_event(UserEvent::Snapshot);
         });
-        let model = Model::new(
+        let mut model = Model::new(
             &gpu,
             settings,
             opts.avatar.clone(),
             opts.garment.clone(),
             wake,
         )?;
+        if !settings_warnings.is_empty() {
+            model.notify(settings_warnings.join("; "));
+        }
         Ok(WindowState {
             window,
             surface,

@@ -80,27 +80,103 @@ impl Settings {
         Some(base.join("tryon").join("settings.json"))
     }
 
-    /// Loads the saved settings; defaults when there are none or they do not parse.
-    pub fn load() -> Settings {
-        let Some(path) = Settings::path() else {
-            return Settings::default();
-        };
-        match std::fs::read_to_string(&path) {
-            Ok(text) => match serde_json::from_str::<Settings>(&text) {
-                Ok(mut s) => {
-                    s.params = s.params.clamped();
-                    s
-                }
-                Err(e) => {
-                    eprintln!("tryon: ignoring {}: {e}", path.display());
-                    Settings::default()
-                }
-            },
-            Err(_) => Settings::default(),
+    /// Loads the saved settings, with a warning for the status line per value not taken: a
+    /// saved value that does not parse or is out of range falls back to its default; a file
+    /// that cannot be read as JSON is kept as `settings.json.bad` (and said so) so that saving
+    /// does not destroy it.
+    pub fn load() -> (Settings, Vec<String>) {
+        match Settings::path() {
+            Some(path) => Settings::load_from(&path),
+            None => (Settings::default(), Vec::new()),
         }
     }
 
-    /// Writes the settings; failures are reported, never fatal.
+    /// [`Settings::load`] from the file at `path`.
+    pub fn load_from(path: &Path) -> (Settings, Vec<String>) {
+        let text = match crate::mesh::read::read_input_text(path, crate::mesh::read::SETTINGS) {
+            Ok(t) => Ok(t),
+            Err(crate::mesh::read::ReadError::NotFound { .. }) => {
+                return (Settings::default(), Vec::new())
+            }
+            Err(e) => Err(e.to_string()),
+        };
+        match text.and_then(|t| Settings::from_json(&t)) {
+            Ok(r) => r,
+            Err(why) => {
+                let bad = path.with_extension("json.bad");
+                let kept = match std::fs::rename(path, &bad) {
+                    Ok(()) => format!("kept as {}", bad.display()),
+                    Err(e) => format!("could not keep it as {}: {e}", bad.display()),
+                };
+                (
+                    Settings::default(),
+                    vec![format!(
+                        "settings {} unreadable ({why}); {kept}; starting from defaults",
+                        path.display()
+                    )],
+                )
+            }
+        }
+    }
+
+    /// Settings from saved JSON, key by key: each value that parses (and, for parameters, is
+    /// within its range) is taken, every other keeps its default and is named in a warning.
+    /// Err when the text is not a JSON object at all.
+    pub fn from_json(text: &str) -> Result<(Settings, Vec<String>), String> {
+        use serde_json::Value;
+        let v: Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
+        let Value::Object(saved) = v else {
+            return Err("not a JSON object".into());
+        };
+        let defaults = Settings::default();
+        let Ok(Value::Object(mut out)) = serde_json::to_value(&defaults) else {
+            return Err("internal: settings do not serialise".into());
+        };
+        let Ok(Value::Object(mut params)) = serde_json::to_value(&defaults.params) else {
+            return Err("internal: parameters do not serialise".into());
+        };
+        let mut warnings = Vec::new();
+        for (key, value) in saved {
+            if key == "params" {
+                let Value::Object(saved_params) = value else {
+                    warnings.push("saved params is not an object: defaults used".into());
+                    continue;
+                };
+                for (name, value) in saved_params {
+                    let mut trial = params.clone();
+                    trial.insert(name.clone(), value.clone());
+                    let why = match serde_json::from_value::<SimParams>(Value::Object(trial.clone()))
+                    {
+                        Ok(p) => match p.validate() {
+                            Ok(()) => {
+                                params = trial;
+                                continue;
+                            }
+                            Err(e) => e.reason,
+                        },
+                        Err(e) => e.to_string(),
+                    };
+                    let default = params.get(&name).map(|d| d.to_string()).unwrap_or_default();
+                    warnings.push(format!(
+                        "saved {name} = {value} not used ({why}); default {default}"
+                    ));
+                }
+            } else if out.contains_key(&key) {
+                let mut trial = out.clone();
+                trial.insert(key.clone(), value.clone());
+                match serde_json::from_value::<Settings>(Value::Object(trial.clone())) {
+                    Ok(_) => out = trial,
+                    Err(e) => warnings.push(format!("saved {key} = {value} not used ({e})")),
+                }
+            }
+        }
+        out.insert("params".into(), Value::Object(params));
+        let s = serde_json::from_value(Value::Object(out)).map_err(|e| e.to_string())?;
+        Ok((s, warnings))
+    }
+
+    /// Writes the settings (to a temporary file renamed into place, so a failed write never
+    /// leaves a truncated file); failures are reported, never fatal.
     pub fn save(&self) {
         let Some(path) = Settings::path() else { return };
         let write = || -> std::io::Result<()> {
@@ -108,11 +184,42 @@ impl Settings {
                 std::fs::create_dir_all(dir)?;
             }
             let text = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
-            std::fs::write(&path, text)
+            let tmp = path.with_extension("json.tmp");
+            std::fs::write(&tmp, text)?;
+            std::fs::rename(&tmp, &path)
         };
         if let Err(e) = write() {
             eprintln!("tryon: could not save settings to {}: {e}", path.display());
         }
+    }
+}
+
+#[cfg(test)]
+mod settings_tests {
+    use super::*;
+
+    #[test]
+    fn absurd_saved_values_fall_back_to_defaults_each_named() {
+        let text = r#"{"params": {"map_size": 1e9, "epsilon_m": 1e9, "particle_spacing_m": 1e-9,
+            "frame_dt_s": 0, "friction": 0.3}, "msaa": "yes", "show_stats": false}"#;
+        let (s, warnings) = Settings::from_json(text).expect("an object");
+        let d = Settings::default();
+        assert_eq!(s.params.map_size, d.params.map_size);
+        assert_eq!(s.params.epsilon_m, d.params.epsilon_m);
+        assert_eq!(s.params.particle_spacing_m, d.params.particle_spacing_m);
+        assert_eq!(s.params.frame_dt_s, d.params.frame_dt_s);
+        assert_eq!(s.params.friction, 0.3, "a good value is kept");
+        assert!(!s.show_stats, "a good value is kept");
+        assert_eq!(s.msaa, d.msaa);
+        for name in ["map_size", "epsilon_m", "particle_spacing_m", "frame_dt_s", "msaa"] {
+            assert!(
+                warnings.iter().any(|w| w.contains(name)),
+                "{name} not named: {warnings:?}"
+            );
+        }
+        assert_eq!(warnings.len(), 5, "{warnings:?}");
+        assert!(Settings::from_json("{not json").is_err());
+        assert!(Settings::from_json("[1]").is_err());
     }
 }
 

@@ -109,7 +109,7 @@ fn scene_from(
                 particles: fallback_sheet,
             };
             notes.push(format!(
-                "{name}: garment {garment} failed ({e:#}); TODO: fell back to {sheet}"
+                "{name}: garment {garment} failed ({e:#}); fell back to {sheet}"
             ));
             let (c, w) = build_cloth(&sheet, &body, params)?;
             (c, w, sheet.to_string())
@@ -135,6 +135,9 @@ fn scene_from(
     })
 }
 
+/// The benchmark scenes' names, as `--scenes` takes them.
+pub const SCENE_NAMES: [&str; 3] = ["bunny", "human", "ours"];
+
 /// Loads the benchmark scenes: (a) `bunny`: the Stanford bunny with `sheet:2400` (paper
 /// Fig. 10); (b) `human`: the GarmentCode t-shirt on the MakeHuman male (paper Fig. 11);
 /// (c) `ours`: the bundled t-shirt on the bundled mannequin. A scene whose files are missing
@@ -148,21 +151,21 @@ pub fn load_scenes(data: &Path, params: &SimParams) -> (Vec<BenchScene>, Vec<Str
     let root = crate::scene::data_root();
     let specs: [(&str, PathBuf, Units, GarmentSpec, Option<PaperRow>); 3] = [
         (
-            "bunny",
+            SCENE_NAMES[0],
             objects.join("stanford-bunny.obj"),
             Units::M,
             GarmentSpec::Sheet { particles: 2400 },
             Some(PAPER_BUNNY),
         ),
         (
-            "human",
+            SCENE_NAMES[1],
             avatars.join("makehuman-male.glb"),
             Units::M,
             GarmentSpec::Pattern(patterns.join("tshirt.json")),
             Some(PAPER_HUMAN),
         ),
         (
-            "ours",
+            SCENE_NAMES[2],
             root.join("assets").join("mannequin.glb"),
             Units::M,
             GarmentSpec::Pattern(root.join("garments").join("tshirt.json")),
@@ -172,7 +175,7 @@ pub fn load_scenes(data: &Path, params: &SimParams) -> (Vec<BenchScene>, Vec<Str
     for (name, avatar, units, garment, paper) in specs {
         if !avatar.is_file() {
             notes.push(format!(
-                "{name}: skipped, {} not found (TODO once it lands)",
+                "{name}: skipped, {} not found",
                 avatar.display()
             ));
             continue;
@@ -180,7 +183,7 @@ pub fn load_scenes(data: &Path, params: &SimParams) -> (Vec<BenchScene>, Vec<Str
         if let GarmentSpec::Pattern(p) = &garment {
             if !p.is_file() {
                 notes.push(format!(
-                    "{name}: {} not found; TODO: using sheet:2400 until it lands",
+                    "{name}: {} not found; using sheet:2400 instead",
                     p.display()
                 ));
             }

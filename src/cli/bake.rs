@@ -2,7 +2,7 @@
 //! the same pictures as the viewer's debug panel).
 
 use super::SceneArgs;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 use tryon::collide::preview::{map_rgb, MapPicture};
 use tryon::collide::{BodyMaps, Side};
@@ -20,38 +20,29 @@ pub struct BakeArgs {
 /// Runs `tryon bake`.
 pub fn run(a: BakeArgs) -> anyhow::Result<()> {
     let params = a.scene.sim_params()?;
-    let units = a
-        .scene
-        .units
-        .parse()
-        .map_err(|e| anyhow::anyhow!("--units: {e}"))?;
-    let body = tryon::scene::load_avatar(&a.scene.avatar_path(), units)?.mesh;
+    // the four outputs checked before the work
+    let mut outs = a.scene.outputs();
+    let mut files = Vec::new();
+    for side in [Side::Front, Side::Back] {
+        let name = if side == Side::Front { "front" } else { "back" };
+        for (what, kind) in [("depth", MapPicture::Depth), ("normal", MapPicture::Normal)] {
+            let path = a.out.join(format!("{name}_{what}.png"));
+            files.push((side, kind, outs.plan("--out", &path, &["png"])?));
+        }
+    }
+    let body = a.scene.load_avatar()?.mesh;
     let t = Instant::now();
     let maps = tryon::bake::bake_cpu(&body, params.epsilon_m, params.map_size)?;
     let ms = t.elapsed().as_secs_f64() * 1e3;
-    std::fs::create_dir_all(&a.out)
-        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", a.out.display()))?;
-    for side in [Side::Front, Side::Back] {
-        let name = if side == Side::Front { "front" } else { "back" };
-        save(
-            &picture(&maps, side, MapPicture::Depth),
-            &a.out.join(format!("{name}_depth.png")),
-        )?;
-        save(
-            &picture(&maps, side, MapPicture::Normal),
-            &a.out.join(format!("{name}_normal.png")),
-        )?;
+    for (side, kind, out) in files {
+        let img = picture(&maps, side, kind);
+        out.write_with(|tmp| Ok(img.save(tmp)?))?;
     }
     eprintln!(
         "tryon: baked {}x{} maps in {ms:.1} ms (CPU reference baker), front coverage {:.1}%, into {}",
         maps.size, maps.size, 100.0 * maps.coverage(Side::Front), a.out.display()
     );
     Ok(())
-}
-
-fn save(img: &image::RgbImage, path: &Path) -> anyhow::Result<()> {
-    img.save(path)
-        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))
 }
 
 /// One map as an image (the shared preview used by the viewer's debug panel too).

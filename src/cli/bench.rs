@@ -57,6 +57,13 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         cfg.map_sizes = m;
     }
     if let Some(s) = a.scenes {
+        use tryon::bench::queries::SCENE_NAMES;
+        if let Some(bad) = s.iter().find(|n| !SCENE_NAMES.contains(&n.as_str())) {
+            anyhow::bail!(
+                "--scenes: unknown scene {bad:?}; the scenes are {}",
+                SCENE_NAMES.join(", ")
+            );
+        }
         cfg.scenes = s;
     }
     if let Some(f) = a.frames {
@@ -68,6 +75,8 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     }
     cfg.record_exact = a.record_exact;
     cfg.progress = !a.no_progress;
+    // the output folder checked (created, writable) before the work
+    super::output::Outputs::default().plan("--out", &cfg.out.join("results.csv"), &[])?;
     let res = run_bench(&cfg)?;
     eprintln!(
         "tryon: bench finished in {:.1} s: {} rows in {}",

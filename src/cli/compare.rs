@@ -18,7 +18,6 @@ use tryon::gpu::Gpu;
 use tryon::mesh::exact::ExactBody;
 use tryon::params::{CollisionMode, SimParams};
 use tryon::report::{self, Accuracy};
-use tryon::scene::Scene;
 use tryon::sim::Simulation;
 
 /// Options of `tryon compare`.
@@ -98,23 +97,15 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
     if a.width < 64 || a.height < 64 || a.width > 4096 || a.height > 4096 {
         anyhow::bail!("--width and --height must be within 64..=4096 pixels");
     }
-    if !a
-        .out
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
-    {
-        anyhow::bail!(
-            "--out {}: the picture is written as PNG; use a .png file name",
-            a.out.display()
-        );
-    }
     let params = a.scene.sim_params()?;
-    let scene = Scene::load(
-        &a.scene.avatar_path(),
-        &a.scene.units,
-        &a.scene.garment_spec()?,
-        &params,
-    )?;
+    // the three outputs checked before the work (none may be an input, e.g. X.json)
+    let mut outs = a.scene.outputs();
+    let image_out = outs.plan("--out", &a.out, &["png"])?;
+    let zoom_path = sibling(&a.out, "-zoom", "png");
+    let zoom_out = outs.plan("--out (its close-up)", &zoom_path, &["png"])?;
+    let json_path = sibling(&a.out, "", "json");
+    let json_out = outs.plan("--out (its JSON summary)", &json_path, &["json"])?;
+    let scene = a.scene.load_scene(&params)?;
     let maps = tryon::bake::bake_cpu(&scene.body, params.epsilon_m, params.map_size)?;
     let mk = |mode: CollisionMode| {
         let mut s = Simulation::new(
@@ -132,7 +123,9 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
     let mut diverged = [false, false];
     let body_box = scene.body.aabb();
     let limit = body_box.padded(body_box.size().max_element().max(0.1) * 3.0);
+    let bar = super::progress::frames(a.frames, "draping both");
     for f in 0..a.frames {
+        bar.inc(1);
         let [d, c] = &mut sims;
         let run_d = !diverged[0];
         let run_c = !diverged[1];
@@ -171,6 +164,7 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
             );
         }
     }
+    bar.finish_and_clear();
     let exact = ExactBody::new(&scene.body);
     let acc: Vec<Accuracy> = sims
         .iter()
@@ -246,12 +240,7 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
     );
     let ch = full.height() as i32;
     picture::label_box(&mut full, 14, ch - 44, 14.0, &[caption]);
-    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| anyhow::anyhow!("cannot create folder {}: {e}", dir.display()))?;
-    }
-    full.save(&a.out)
-        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", a.out.display()))?;
+    image_out.write_with(|tmp| Ok(full.save(tmp)?))?;
 
     // close-up: where the continuous cloth touches the body, upper part (shoulders / chest)
     let dist_mm: Vec<Vec<f32>> = sims
@@ -344,10 +333,7 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
         &picture::side_by_side(&shaded[0], &shaded[1]),
         &picture::side_by_side(&heat[0], &heat[1]),
     );
-    let zoom_path = sibling(&a.out, "-zoom", "png");
-    zoom_img
-        .save(&zoom_path)
-        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", zoom_path.display()))?;
+    zoom_out.write_with(|tmp| Ok(zoom_img.save(tmp)?))?;
 
     let side = |k: usize| {
         let (col, cl) = per_step(&sims[k]);
@@ -379,9 +365,7 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
         heat_max_mm: heat_max,
         wall_ms: wall.elapsed().as_secs_f64() * 1e3,
     };
-    let json_path = sibling(&a.out, "", "json");
-    std::fs::write(&json_path, serde_json::to_string_pretty(&summary)?)
-        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", json_path.display()))?;
+    json_out.write(serde_json::to_string_pretty(&summary)?.as_bytes())?;
     eprintln!(
         "tryon: contact-distance std: discrete {:.3} mm ({} penetrating), continuous {:.3} mm ({} penetrating); in-contact layer std: discrete {:.3} mm, continuous {:.3} mm; {} , {} and {}",
         acc[0].contact_distance_mm.std,

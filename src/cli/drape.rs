@@ -5,7 +5,6 @@ use std::path::PathBuf;
 use std::time::Instant;
 use tryon::mesh::exact::ExactBody;
 use tryon::report::{self, AvatarInfo, DrapeReport, GarmentInfo, GuardInfo, ParamInfo, Timing};
-use tryon::scene::Scene;
 use tryon::sim::Simulation;
 
 /// A particle faster than this (metres per second) means the simulation has gone wrong.
@@ -37,12 +36,25 @@ pub struct DrapeArgs {
 pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
     let wall = Instant::now();
     let params = a.scene.sim_params()?;
-    let scene = Scene::load(
-        &a.scene.avatar_path(),
-        &a.scene.units,
-        &a.scene.garment_spec()?,
-        &params,
-    )?;
+    // every output checked before the work
+    let mut outs = a.scene.outputs();
+    let report_out = match &a.report {
+        Some(p) => Some(outs.plan("--report", p, &[])?),
+        None => None,
+    };
+    let export_out = match &a.export {
+        Some(p) => Some(outs.plan("--export", p, &["glb", "obj"])?),
+        None => None,
+    };
+    let shot_out = match &a.screenshot {
+        Some(p) => {
+            let out = outs.plan("--screenshot", p, &["png"])?;
+            screenshot_available()?;
+            Some(out)
+        }
+        None => None,
+    };
+    let scene = a.scene.load_scene(&params)?;
     let t = Instant::now();
     let maps = tryon::bake::bake_cpu(&scene.body, params.epsilon_m, params.map_size)?;
     let bake_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -52,8 +64,10 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
     let mut diverged = false;
     let body_box = scene.body.aabb();
     let limit = body_box.padded(body_box.size().max_element().max(0.1) * 3.0);
+    let bar = super::progress::frames(a.frames, "draping");
     for f in 0..a.frames {
         last = sim.step_frame();
+        bar.inc(1);
         if last.stopped {
             diverged = true;
             eprintln!(
@@ -77,6 +91,7 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
             );
         }
     }
+    bar.finish_and_clear();
     let exact = ExactBody::new(&scene.body);
     let acc = report::measure(&exact, &body_box, &sim.cloth, params.epsilon_m);
     let steps = sim.totals.steps.max(1) as f64;
@@ -136,10 +151,10 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
         guard: GuardInfo::from_totals(&sim.totals),
     };
     let json = serde_json::to_string_pretty(&r)?;
-    match &a.report {
-        Some(path) => {
-            std::fs::write(path, &json)
-                .map_err(|e| anyhow::anyhow!("cannot write report {}: {e}", path.display()))?;
+    match report_out {
+        Some(out) => {
+            let path = out.path().to_path_buf();
+            out.write(json.as_bytes())?;
             eprintln!(
                 "tryon: {} frames, {} particles, penetrating {}, contact distance std {:.3} mm, collision {:.3} ms/step, cloth {:.3} ms/step; report in {}",
                 r.frames, r.garment.particles, r.penetrating_particles, r.contact_distance_mm.std,
@@ -148,12 +163,17 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
         }
         None => super::print_stdout(&json)?,
     }
-    if let Some(path) = &a.export {
-        tryon::export::export_garment(path, &sim.cloth.pos, &sim.cloth.triangles, &sim.cloth.uvs)?;
+    if let Some(out) = export_out {
+        let path = out.path().to_path_buf();
+        out.write_with(|tmp| {
+            tryon::export::export_garment(tmp, &sim.cloth.pos, &sim.cloth.triangles, &sim.cloth.uvs)
+        })?;
         eprintln!("tryon: garment exported to {}", path.display());
     }
-    if let Some(path) = &a.screenshot {
-        screenshot(&scene.body, &sim, path)?;
+    if let Some(out) = shot_out {
+        let path = out.path().to_path_buf();
+        out.write_with(|tmp| screenshot(&scene.body, &sim, tmp))?;
+        eprintln!("tryon: screenshot written to {}", path.display());
     }
     if diverged {
         anyhow::bail!("the simulation diverged (see the report)");
@@ -183,11 +203,19 @@ fn screenshot(
         960,
         path,
     )?;
-    eprintln!("tryon: screenshot written to {}", path.display());
     Ok(())
+}
+
+/// Whether this build can render `--screenshot` (checked before the work).
+fn screenshot_available() -> anyhow::Result<()> {
+    if cfg!(feature = "viewer") {
+        Ok(())
+    } else {
+        anyhow::bail!("--screenshot needs the `viewer` feature (the offscreen renderer)")
+    }
 }
 
 #[cfg(not(feature = "viewer"))]
 fn screenshot(_: &tryon::mesh::TriMesh, _: &Simulation, _: &std::path::Path) -> anyhow::Result<()> {
-    anyhow::bail!("--screenshot needs the `viewer` feature (the offscreen renderer)")
+    screenshot_available()
 }

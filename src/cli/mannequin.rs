@@ -1,7 +1,8 @@
-//! `tryon make-mannequin`: our parametric default body from a few measurements, as GLB.
+//! `tryon make-mannequin`: our parametric default body from a few measurements, as GLB or OBJ
+//! (the format the `--out` extension names).
 
 use std::path::PathBuf;
-use tryon::body::mannequin::{make_mannequin_glb, Measurements};
+use tryon::body::mannequin::{make_mannequin, Measurements};
 
 /// Options of `tryon make-mannequin` (girths and lengths in metres; defaults: an average adult).
 #[derive(Debug, clap::Args)]
@@ -27,8 +28,9 @@ pub struct MannequinArgs {
     /// Arm length, shoulder to wrist, metres.
     #[arg(long)]
     arm_length: Option<f32>,
-    /// Output .glb file.
-    #[arg(long, default_value = "assets/mannequin.glb")]
+    /// Output file: .glb or .obj (metres). Required, so that the bundled
+    /// assets/mannequin.glb is only replaced on purpose.
+    #[arg(long)]
     out: PathBuf,
 }
 
@@ -44,8 +46,18 @@ pub fn run(a: MannequinArgs) -> anyhow::Result<()> {
         inseam_m: a.inseam.unwrap_or(d.inseam_m),
         arm_length_m: a.arm_length.unwrap_or(d.arm_length_m),
     };
-    let mesh =
-        make_mannequin_glb(&m, &a.out).map_err(|e| anyhow::anyhow!("{}: {e}", a.out.display()))?;
+    let out = super::output::Outputs::default().plan("--out", &a.out, &["glb", "obj"])?;
+    let mesh = make_mannequin(&m).map_err(|e| anyhow::anyhow!("make-mannequin: {e}"))?;
+    let is_obj = a
+        .out
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
+    let bytes = if is_obj {
+        tryon::export::obj_text(&mesh, None).into_bytes()
+    } else {
+        tryon::mesh::gltf_write::glb_bytes(&mesh, None)?
+    };
+    out.write(&bytes)?;
     let g = tryon::body::measure::body_girths(&mesh);
     eprintln!(
         "tryon: wrote {} ({} vertices, {} triangles); measured {:?}",

@@ -7,7 +7,9 @@ mod compare;
 mod drape;
 mod inspect;
 mod mannequin;
+mod output;
 mod perf;
+mod progress;
 mod scene_args;
 mod stress;
 
@@ -16,10 +18,13 @@ pub use scene_args::SceneArgs;
 
 /// Interactive virtual try-on with image-space continuous cloth–body collision.
 #[derive(Debug, Parser)]
-#[command(name = "tryon", version, about, long_about = None)]
+#[command(name = "tryon", version, about, long_about = None, args_conflicts_with_subcommands = true)]
 pub struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    /// The viewer's options work without `view` too: `tryon --avatar A --garment G`.
+    #[command(flatten)]
+    view: ViewArgs,
 }
 
 #[derive(Debug, Subcommand)]
@@ -48,7 +53,7 @@ enum Command {
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        None => view(ViewArgs::default()),
+        None => view(cli.view),
         Some(Command::View(a)) => view(a),
         Some(Command::Drape(a)) => drape::run(a),
         Some(Command::Bake(a)) => bake::run(a),
@@ -72,7 +77,7 @@ pub fn print_stdout(text: &str) -> anyhow::Result<()> {
     }
 }
 
-/// Options of `tryon view`.
+/// Options of `tryon view` (also accepted without the subcommand).
 #[derive(Debug, Default, clap::Args)]
 struct ViewArgs {
     /// Avatar to open (.glb, .gltf, .obj); default: the last one used, else the bundled mannequin.

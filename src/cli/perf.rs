@@ -24,6 +24,8 @@ pub struct PerfArgs {
 
 /// Runs `tryon perf`.
 pub fn run(a: PerfArgs) -> anyhow::Result<()> {
+    // the output folder checked (created, writable) before the work
+    super::output::Outputs::default().plan("--out", &a.out.join("perf.json"), &[])?;
     let cfg = PerfConfig {
         data: a
             .data

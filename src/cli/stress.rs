@@ -55,6 +55,10 @@ fn row(c: &CaseResult) -> String {
 
 /// Runs `tryon stress`; fails when any case fails.
 pub fn run(a: StressArgs) -> anyhow::Result<()> {
+    let report_out = match &a.report {
+        Some(p) => Some(super::output::Outputs::default().plan("--report", p, &[])?),
+        None => None,
+    };
     eprintln!(
         "{:<4} {:<40} {:>9} {:>8} {:>8} {:>6} {:>5} {:>5} {:>7}  note",
         "", "case", "E growth", "pen mm", "v m/s", "steps", "recov", "tunnl", "wall s"
@@ -62,9 +66,8 @@ pub fn run(a: StressArgs) -> anyhow::Result<()> {
     let r =
         tryon::stress::run_suite_sharded(a.quick, &a.filter, a.shard, |c| eprintln!("{}", row(c)));
     let json = serde_json::to_string_pretty(&r)?;
-    match &a.report {
-        Some(p) => std::fs::write(p, &json)
-            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", p.display()))?,
+    match report_out {
+        Some(out) => out.write(json.as_bytes())?,
         None => super::print_stdout(&json)?,
     }
     let w = &r.worst;

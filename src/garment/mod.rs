@@ -200,16 +200,8 @@ pub fn build_garment_with(
     // Refuse patterns whose mesh would be absurdly large (a damaged file, wrong units) before
     // sampling or meshing anything: boundary samples plus the interior particles the area needs.
     let mut estimate = 0.0f64;
-    for (pi, panel) in pattern.panels.iter().enumerate() {
-        let boundary: f64 = counts[pi].iter().map(|&n| n as f64).sum();
-        let area_m2 = curve::loop_signed_area(&curves[pi]).abs() / (u * u);
-        let interior = area_m2 / (spacing_m * spacing_m) * 2.0 / 3f64.sqrt();
-        let panel_particles = boundary
-            + if interior.is_finite() {
-                interior
-            } else {
-                f64::MAX
-            };
+    let estimates = pattern::panel_particle_estimates(pattern, spacing_m);
+    for (panel, (panel_particles, area_m2)) in pattern.panels.iter().zip(estimates) {
         estimate += panel_particles;
         if estimate > MAX_GARMENT_PARTICLES as f64 {
             return Err(mesh_err(

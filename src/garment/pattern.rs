@@ -17,13 +17,14 @@ use std::path::Path;
 /// Everything that can be wrong with a pattern file. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum PatternError {
-    /// The file could not be read.
-    #[error("{file}: cannot read: {source}")]
+    /// The file could not be read (missing, not a regular file, over the size cap, I/O); the
+    /// message names the file.
+    #[error("{source}")]
     Io {
         /// File path as given.
         file: String,
-        /// The I/O error.
-        source: std::io::Error,
+        /// Why (names the file).
+        source: crate::mesh::read::ReadError,
     },
     /// Not valid JSON (serde_json's message with 1-based line and column).
     #[error("{file}: malformed JSON at line {line}, column {column}: {message}")]
@@ -274,7 +275,7 @@ impl Pattern {
 /// Reads and validates a pattern file.
 pub fn read_pattern(path: &Path) -> Result<Pattern, PatternError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| PatternError::Io {
+    let text = crate::mesh::read::read_input_text(path, crate::mesh::read::PATTERN).map_err(|source| PatternError::Io {
         file: file.clone(),
         source,
     })?;
@@ -283,6 +284,38 @@ pub fn read_pattern(path: &Path) -> Result<Pattern, PatternError> {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "garment".to_string());
     parse_pattern(&text, &file, &name)
+}
+
+/// Particles each panel of `pattern` will need at `spacing_m` metres, estimated before any
+/// meshing (cheap: curve lengths and areas only): its boundary samples plus the interior
+/// particles its area needs at the triangular density of the mesher. Also the panel's area, m².
+pub fn panel_particle_estimates(pattern: &Pattern, spacing_m: f64) -> Vec<(f64, f64)> {
+    let u = pattern.units_in_meter;
+    let spacing_u = spacing_m * u;
+    let tol_u = super::CHORD_TOLERANCE_FRACTION * spacing_u;
+    pattern
+        .panels
+        .iter()
+        .map(|panel| {
+            let curves = super::panel_curves(panel);
+            let boundary: f64 = curves
+                .iter()
+                .map(|c| c.segment_count(spacing_u, tol_u) as f64)
+                .sum();
+            let area_m2 = super::curve::loop_signed_area(&curves).abs() / (u * u);
+            let interior = area_m2 / (spacing_m * spacing_m) * 2.0 / 3f64.sqrt();
+            let particles = boundary + if interior.is_finite() { interior } else { f64::MAX };
+            (particles, area_m2)
+        })
+        .collect()
+}
+
+/// Total of [`panel_particle_estimates`]: about how many particles the garment will have.
+pub fn estimate_particles(pattern: &Pattern, spacing_m: f64) -> f64 {
+    panel_particle_estimates(pattern, spacing_m)
+        .iter()
+        .map(|(n, _)| n)
+        .sum()
 }
 
 /// Replaces `//` line comments and `/* */` block comments outside strings by spaces, keeping

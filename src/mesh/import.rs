@@ -14,6 +14,7 @@ use std::str::FromStr;
 
 use glam::{Mat3, Mat4, Vec3};
 
+use super::read;
 use super::topology;
 use super::TriMesh;
 
@@ -104,7 +105,17 @@ pub struct LoadedMesh {
     /// Things that did not stop the load but that a user should know (skipped primitives,
     /// implausible height, recomputed normals, ...).
     pub warnings: Vec<String>,
+    /// Set when the height is implausible for a person (outside [`PLAUSIBLE_HEIGHT_M`]): the
+    /// warning's text, naming the unit that would fit. Callers that drape a body treat it as an
+    /// error unless the user stated the unit.
+    pub implausible_height: Option<String>,
 }
+
+/// Heights of a person, metres: outside this range the unit is probably wrong.
+pub const PLAUSIBLE_HEIGHT_M: std::ops::RangeInclusive<f32> = 0.3..=3.0;
+
+/// Below this extent (metres, largest side of the bounding box) a mesh has no size at all.
+const ZERO_SIZE_M: f32 = 1e-6;
 
 /// Why a mesh file could not be loaded. Every message names the file, the problem and a remedy.
 #[derive(Debug, thiserror::Error)]
@@ -115,13 +126,30 @@ pub enum ImportError {
         /// The file asked for.
         path: PathBuf,
     },
-    /// The file exists but could not be read (permissions, a directory, I/O error).
-    #[error("{}: cannot read the file: {source}", .path.display())]
-    Unreadable {
-        /// The file asked for.
+    /// The file exists but may not or could not be read (not a regular file, over the size
+    /// cap, permissions, I/O error); the message names the file.
+    #[error(transparent)]
+    Unreadable(super::read::ReadError),
+    /// A glTF buffer or image URI that points outside the model's folder (absolute path,
+    /// `file:` or another scheme, `..` escaping the folder).
+    #[error("{}: {kind} URI {uri:?} {reason}", .path.display())]
+    ForbiddenUri {
+        /// The model file.
         path: PathBuf,
-        /// The underlying I/O error.
-        source: std::io::Error,
+        /// "buffer 0", "image 2".
+        kind: String,
+        /// The URI as written in the file.
+        uri: String,
+        /// Why it is refused.
+        reason: String,
+    },
+    /// All vertices coincide: the mesh has no size (e.g. a zero node scale).
+    #[error("{}: the mesh has zero size (every vertex at {at} after node transforms and units); the file is damaged or its scale is zero", .path.display())]
+    ZeroSize {
+        /// The file.
+        path: PathBuf,
+        /// The common position, metres.
+        at: String,
     },
     /// Unknown extension or content that is not glTF/GLB/OBJ.
     #[error("{}: not a mesh format tryon reads ({reason}); use .glb, .gltf or .obj", .path.display())]
@@ -197,7 +225,7 @@ pub enum ImportError {
 /// primitives are posed in bind pose. Normals come from the file when every vertex has a usable
 /// one (transformed by the normal matrix), else they are computed (area weighted, welded).
 pub fn load_mesh(path: &Path, units: Units) -> Result<LoadedMesh, ImportError> {
-    let bytes = read_file(path)?;
+    let bytes = read_file(path, read::AVATAR)?;
     load_mesh_bytes(path, &bytes, units)
 }
 
@@ -224,7 +252,19 @@ pub fn load_mesh_bytes(path: &Path, bytes: &[u8], units: Units) -> Result<Loaded
             gltf_load(path, bytes)?
         }
         "gltf" => gltf_load(path, bytes)?,
-        "obj" => obj_load(path, bytes)?,
+        "obj" => {
+            let found = sniff(bytes).map(str::to_string).or_else(|| {
+                looks_binary(bytes)
+                    .then(|| format!("binary data, not OBJ text ({})", describe_magic(bytes)))
+            });
+            if let Some(found) = found {
+                return Err(ImportError::NotAMeshFormat {
+                    path: path.into(),
+                    reason: format!("named .obj but the content is {found}"),
+                });
+            }
+            obj_load(path, bytes)?
+        }
         _ if is_glb_magic => gltf_load(path, bytes)?,
         "fbx" | "dae" | "blend" | "stl" | "ply" | "usd" | "usdz" | "3ds" | "abc" => {
             return Err(ImportError::NotAMeshFormat {
@@ -237,7 +277,9 @@ pub fn load_mesh_bytes(path: &Path, bytes: &[u8], units: Units) -> Result<Loaded
         _ => {
             return Err(ImportError::NotAMeshFormat {
                 path: path.into(),
-                reason: if ext.is_empty() {
+                reason: if let Some(found) = sniff(bytes) {
+                    format!("the content is {found}")
+                } else if ext.is_empty() {
                     format!("no file extension, content {}", describe_magic(bytes))
                 } else {
                     format!("unknown extension .{ext}")
@@ -278,17 +320,43 @@ struct RawMesh {
     warnings: Vec<String>,
 }
 
-fn read_file(path: &Path) -> Result<Vec<u8>, ImportError> {
-    match std::fs::read(path) {
-        Ok(b) => Ok(b),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            Err(ImportError::NotFound { path: path.into() })
-        }
-        Err(e) => Err(ImportError::Unreadable {
-            path: path.into(),
-            source: e,
-        }),
-    }
+fn read_file(path: &Path, kind: read::InputKind) -> Result<Vec<u8>, ImportError> {
+    read::read_input(path, kind).map_err(|e| match e {
+        read::ReadError::NotFound { path } => ImportError::NotFound { path },
+        other => ImportError::Unreadable(other),
+    })
+}
+
+/// Names a format recognised by its first bytes (for files whose name says otherwise), with
+/// what to do about it.
+fn sniff(bytes: &[u8]) -> Option<&'static str> {
+    const MAGIC: &[(&[u8], &str)] = &[
+        (b"glTF", "a GLB (binary glTF) file; rename it to .glb"),
+        (b"\x89PNG", "a PNG image"),
+        (b"\xFF\xD8\xFF", "a JPEG image"),
+        (b"PK\x03\x04", "a ZIP archive; unpack it first"),
+        (b"\x1F\x8B", "gzip-compressed data; unpack it first"),
+        (b"Kaydara FBX Binary", "an FBX file; convert it to glTF/GLB (e.g. with Blender)"),
+        (b"ply\n", "a PLY file; convert it to glTF/GLB or OBJ"),
+        (b"ply\r\n", "a PLY file; convert it to glTF/GLB or OBJ"),
+        (b"\x7FELF", "an executable program"),
+    ];
+    MAGIC
+        .iter()
+        .find(|(m, _)| bytes.starts_with(m))
+        .map(|(_, what)| *what)
+}
+
+/// True when the start of `bytes` is not text: invalid UTF-8, a NUL byte, or more than 1 in 10
+/// control bytes other than whitespace, in the first 8 KiB.
+fn looks_binary(bytes: &[u8]) -> bool {
+    let head = &bytes[..bytes.len().min(8192)];
+    let control = head
+        .iter()
+        .filter(|&&b| b < 0x20 && !matches!(b, b'\t' | b'\n' | b'\r' | 0x0C))
+        .count();
+    let bad_utf8 = std::str::from_utf8(head).is_err_and(|e| e.error_len().is_some());
+    bad_utf8 || head.contains(&0) || control * 10 > head.len()
 }
 
 fn describe_magic(bytes: &[u8]) -> String {
@@ -341,6 +409,13 @@ fn finish(path: &Path, raw: RawMesh, units: Units) -> Result<LoadedMesh, ImportE
             }
         }
     }
+    let bbox = super::Aabb::from_points(&positions);
+    if !(bbox.size().max_element() > ZERO_SIZE_M) {
+        return Err(ImportError::ZeroSize {
+            path: path.into(),
+            at: format!("{:?} m", bbox.min.to_array()),
+        });
+    }
     let mut mesh = TriMesh::new(positions, triangles);
     if let Some(fnorm) = normals {
         if fnorm.len() == mesh.normals.len() {
@@ -352,7 +427,8 @@ fn finish(path: &Path, raw: RawMesh, units: Units) -> Result<LoadedMesh, ImportE
         }
     }
     let h = mesh.height();
-    if !(0.3..=3.0).contains(&h) {
+    let mut implausible_height = None;
+    if !PLAUSIBLE_HEIGHT_M.contains(&h) {
         let raw_h = h / s;
         let fit = Units::ALL
             .iter()
@@ -366,13 +442,15 @@ fn finish(path: &Path, raw: RawMesh, units: Units) -> Result<LoadedMesh, ImportE
             ),
             _ => format!("height {h:.3} m is implausible for a person (expected 0.3..3 m)"),
         };
-        warnings.push(msg);
+        warnings.push(msg.clone());
+        implausible_height = Some(msg);
     }
     Ok(LoadedMesh {
         mesh,
         skinned,
         units,
         warnings,
+        implausible_height,
     })
 }
 
@@ -704,25 +782,8 @@ fn gltf_load(path: &Path, bytes: &[u8]) -> Result<RawMesh, ImportError> {
             })
         }
     };
-    let base = path.parent();
-    let buffers = match std::panic::catch_unwind(|| gltf::import_buffers(&document, base, blob)) {
-        Ok(Ok(b)) => b,
-        Ok(Err(e)) => {
-            return Err(ImportError::Malformed {
-                path: path.into(),
-                format: "glTF",
-                detail: format!("cannot load buffer data: {e}"),
-            })
-        }
-        Err(p) => {
-            return Err(ImportError::Malformed {
-                path: path.into(),
-                format: "glTF",
-                detail: panic_text(p.as_ref()),
-            })
-        }
-    };
-    let buffers: Vec<&[u8]> = buffers.iter().map(|d| d.0.as_slice()).collect();
+    let buffers = gltf_buffers(path, &document, blob)?;
+    let buffers: Vec<&[u8]> = buffers.iter().map(|d| d.as_slice()).collect();
     let mut ctx = GltfCtx {
         path,
         buffers,
@@ -765,6 +826,74 @@ fn gltf_load(path: &Path, bytes: &[u8]) -> Result<RawMesh, ImportError> {
     if out.normals.is_none() {
         out.warnings
             .push("some primitives have no usable normals: normals computed".into());
+    }
+    Ok(out)
+}
+
+/// The data of every buffer of `doc`: the GLB binary chunk, a `data:` URI, or a file beside the
+/// model (read with the [`read::GLTF_BUFFER`] cap). Buffer and image URIs that lead outside the
+/// model's folder are refused (images are never read, but such a model is not trusted whole).
+fn gltf_buffers(
+    path: &Path,
+    doc: &gltf::Document,
+    mut blob: Option<Vec<u8>>,
+) -> Result<Vec<Vec<u8>>, ImportError> {
+    let folder = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let forbidden = |kind: String, uri: &str, reason: String| ImportError::ForbiddenUri {
+        path: path.into(),
+        kind,
+        uri: uri.into(),
+        reason,
+    };
+    let malformed = |detail: String| ImportError::Malformed {
+        path: path.into(),
+        format: "glTF",
+        detail,
+    };
+    for img in doc.images() {
+        if let gltf::image::Source::Uri { uri, .. } = img.source() {
+            if !uri.starts_with("data:") {
+                read::model_relative_file(folder, uri)
+                    .map_err(|r| forbidden(format!("image {}", img.index()), uri, r))?;
+            }
+        }
+    }
+    let mut out = Vec::with_capacity(doc.buffers().len());
+    for b in doc.buffers() {
+        let i = b.index();
+        let mut data = match b.source() {
+            gltf::buffer::Source::Bin => blob.take().ok_or_else(|| {
+                malformed(format!(
+                    "buffer {i} refers to the GLB binary chunk, which is missing (or taken by another buffer)"
+                ))
+            })?,
+            src @ gltf::buffer::Source::Uri(uri) if uri.starts_with("data:") => {
+                match std::panic::catch_unwind(|| gltf::buffer::Data::from_source(src, None)) {
+                    Ok(Ok(d)) => d.0,
+                    Ok(Err(e)) => return Err(malformed(format!("buffer {i}: bad data URI: {e}"))),
+                    Err(p) => return Err(malformed(panic_text(p.as_ref()))),
+                }
+            }
+            gltf::buffer::Source::Uri(uri) => {
+                let file = read::model_relative_file(folder, uri)
+                    .map_err(|r| forbidden(format!("buffer {i}"), uri, r))?;
+                read_file(&file, read::GLTF_BUFFER)?
+            }
+        };
+        if data.len() < b.length() {
+            return Err(malformed(format!(
+                "buffer {i} declares {} bytes but its data has {}",
+                b.length(),
+                data.len()
+            )));
+        }
+        while data.len() % 4 != 0 {
+            data.push(0);
+        }
+        out.push(data);
     }
     Ok(out)
 }

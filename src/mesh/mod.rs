@@ -163,4 +163,5 @@ impl TriMesh {
 
 pub mod gltf_write;
 pub mod import;
+pub mod read;
 pub mod topology;
