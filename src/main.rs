@@ -1,4 +1,4 @@
-//! The `tryon` binary: the viewer by default, and the headless subcommands of `spec/cli.md`.
+//! The `tryon` binary: the viewer by default, and the headless subcommands (see `tryon --help` and the README).
 
 mod cli;
 

@@ -485,7 +485,7 @@ mod tests {
     #[test]
     fn optimised_bake_equals_the_reference_on_the_bunny() {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../shared/data/objects/stanford-bunny.obj");
+            .join("../../../shared/data/objects/stanford-bunny.obj");
         if !path.exists() {
             eprintln!("skipping: {} not found", path.display());
             return;

@@ -349,9 +349,12 @@ impl SceneRenderer {
                 source: wgpu::ShaderSource::Wgsl(src.into()),
             })
         };
-        let mesh_shader = module("mesh.wgsl", include_str!("../../shaders/mesh.wgsl"));
-        let lines_shader = module("lines.wgsl", include_str!("../../shaders/lines.wgsl"));
-        let points_shader = module("points.wgsl", include_str!("../../shaders/points.wgsl"));
+        let mesh_shader = module("mesh.wgsl", include_str!("../../../../shaders/mesh.wgsl"));
+        let lines_shader = module("lines.wgsl", include_str!("../../../../shaders/lines.wgsl"));
+        let points_shader = module(
+            "points.wgsl",
+            include_str!("../../../../shaders/points.wgsl"),
+        );
         let depth = |write: bool| {
             Some(wgpu::DepthStencilState {
                 format: DEPTH_FORMAT,

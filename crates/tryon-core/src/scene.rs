@@ -54,7 +54,8 @@ impl std::fmt::Display for GarmentSpec {
 /// The project root as built (where `assets/` and `garments/` live), falling back to the
 /// current directory when the binary runs elsewhere.
 pub fn data_root() -> PathBuf {
-    let built = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    // this crate lives at `crates/tryon-core` in the workspace
+    let built = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
     if built.join("assets").is_dir() {
         built
     } else {

@@ -55,7 +55,9 @@ impl GpuBaker {
             let device = &gpu.device;
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some("bake.wgsl"),
-                source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/bake.wgsl").into()),
+                source: wgpu::ShaderSource::Wgsl(
+                    include_str!("../../../../shaders/bake.wgsl").into(),
+                ),
             });
             let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("bake bind group layout"),
