@@ -47,10 +47,14 @@ fn snapshot(d: &Path) -> BTreeMap<PathBuf, String> {
                 "dir".to_string()
             } else if meta.is_file() {
                 let bytes = std::fs::read(&path).unwrap_or_default();
-                let hash = bytes
-                    .iter()
-                    .fold(0xcbf29ce484222325u64, |h, b| (h ^ *b as u64).wrapping_mul(0x100000001b3));
-                format!("file {} {hash:x} ro={}", bytes.len(), meta.permissions().readonly())
+                let hash = bytes.iter().fold(0xcbf29ce484222325u64, |h, b| {
+                    (h ^ *b as u64).wrapping_mul(0x100000001b3)
+                });
+                format!(
+                    "file {} {hash:x} ro={}",
+                    bytes.len(),
+                    meta.permissions().readonly()
+                )
             } else {
                 "special".to_string()
             };
@@ -103,7 +107,11 @@ fn refused(d: &Path, args: &[&str], needles: &[&str], outputs: &[&Path]) -> Stri
     c.current_dir(d).args(args);
     let r = run(c);
     assert_eq!(r.code, Some(1), "{args:?} should fail with 1: {}", r.stderr);
-    assert!(!r.stderr.contains("panicked"), "{args:?} panicked: {}", r.stderr);
+    assert!(
+        !r.stderr.contains("panicked"),
+        "{args:?} panicked: {}",
+        r.stderr
+    );
     for n in needles {
         assert!(
             r.stderr.contains(n),
@@ -119,7 +127,10 @@ fn unchanged_except(d: &Path, before: &BTreeMap<PathBuf, String>, outputs: &[&Pa
     let after = snapshot(d);
     let keys: std::collections::BTreeSet<&PathBuf> = before.keys().chain(after.keys()).collect();
     for k in keys {
-        if outputs.iter().any(|o| d.join(o) == **k || k.starts_with(d.join(o))) {
+        if outputs
+            .iter()
+            .any(|o| d.join(o) == **k || k.starts_with(d.join(o)))
+        {
             continue;
         }
         assert_eq!(before.get(k), after.get(k), "{} changed", k.display());
@@ -220,7 +231,15 @@ fn special_files_are_refused_without_reading_or_blocking() {
     let fifo = d.join("pipe.json");
     let have_fifo = mkfifo(&fifo);
     let drape = |extra: &[&str]| {
-        let mut v = vec!["drape", "--frames", "1", "--map-size", "16", "--garment", "sheet:16"];
+        let mut v = vec![
+            "drape",
+            "--frames",
+            "1",
+            "--map-size",
+            "16",
+            "--garment",
+            "sheet:16",
+        ];
         v.extend_from_slice(extra);
         v.into_iter().map(String::from).collect::<Vec<_>>()
     };
@@ -307,7 +326,12 @@ fn gltf_uris_must_stay_beside_the_model() {
     // a FIFO beside the model is refused without blocking
     if mkfifo(&model.join("pipe.bin")) {
         gltf(&model, "fifo.gltf", "pipe.bin", None);
-        refused(&d, &["inspect", "model/fifo.gltf"], &["FIFO", "pipe.bin"], &[]);
+        refused(
+            &d,
+            &["inspect", "model/fifo.gltf"],
+            &["FIFO", "pipe.bin"],
+            &[],
+        );
     }
 }
 
@@ -328,12 +352,25 @@ fn outputs_never_destroy_files() {
         v
     };
     // an output that is an input
-    refused(&d, &with(&["--report", "box.obj"]), &["avatar", "overwritten"], &[]);
+    refused(
+        &d,
+        &with(&["--report", "box.obj"]),
+        &["avatar", "overwritten"],
+        &[],
+    );
     refused(&d, &with(&["--export", "./box.obj"]), &["avatar"], &[]);
     #[cfg(feature = "viewer")]
     refused(
         &d,
-        &["compare", "--avatar", "box.obj", "--garment", "X.json", "--out", "X.png"],
+        &[
+            "compare",
+            "--avatar",
+            "box.obj",
+            "--garment",
+            "X.json",
+            "--out",
+            "X.png",
+        ],
         &["X.json", "garment pattern", "overwritten"],
         &[],
     );
@@ -345,10 +382,20 @@ fn outputs_never_destroy_files() {
         &[],
     );
     // bad names refused before the work, the old file intact
-    refused(&d, &with(&["--screenshot", "shot.jpg"]), &["shot.jpg", ".png"], &[]);
+    refused(
+        &d,
+        &with(&["--screenshot", "shot.jpg"]),
+        &["shot.jpg", ".png"],
+        &[],
+    );
     refused(&d, &with(&["--export", "g.stl"]), &[".glb or .obj"], &[]);
     std::fs::write(d.join("afile"), "").expect("write");
-    refused(&d, &with(&["--report", "afile/r.json"]), &["not a folder"], &[]);
+    refused(
+        &d,
+        &with(&["--report", "afile/r.json"]),
+        &["not a folder"],
+        &[],
+    );
     // a read-only folder (not for root, who may write anywhere)
     #[cfg(unix)]
     {
@@ -361,7 +408,12 @@ fn outputs_never_destroy_files() {
             eprintln!("skipped the read-only folder case: this user writes anywhere (root)");
         } else {
             let t = Instant::now();
-            refused(&d, &with(&["--report", "ro/r.json"]), &["cannot write in folder"], &[]);
+            refused(
+                &d,
+                &with(&["--report", "ro/r.json"]),
+                &["cannot write in folder"],
+                &[],
+            );
             assert!(t.elapsed() < Duration::from_secs(30));
         }
         std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o755)).expect("chmod");
@@ -369,8 +421,12 @@ fn outputs_never_destroy_files() {
     // every output's folders are created; only the named outputs appear
     let before = snapshot(&d);
     let mut c = tryon();
-    c.current_dir(&d)
-        .args(with(&["--report", "new/a/r.json", "--export", "new/b/g.obj"]));
+    c.current_dir(&d).args(with(&[
+        "--report",
+        "new/a/r.json",
+        "--export",
+        "new/b/g.obj",
+    ]));
     let r = run(c);
     assert_eq!(r.code, Some(0), "{}", r.stderr);
     assert!(d.join("new/a/r.json").is_file() && d.join("new/b/g.obj").is_file());
@@ -387,7 +443,12 @@ fn outputs_never_destroy_files() {
     let r = run(c);
     assert_eq!(r.code, Some(2), "--out is required: {}", r.stderr);
     assert!(r.stderr.contains("--out"), "{}", r.stderr);
-    let e = refused(&d, &["make-mannequin", "--out", "m.stl"], &[".glb or .obj"], &[]);
+    let e = refused(
+        &d,
+        &["make-mannequin", "--out", "m.stl"],
+        &[".glb or .obj"],
+        &[],
+    );
     assert_eq!(e.matches("m.stl").count(), 1, "the path once: {e}");
 }
 
@@ -398,7 +459,13 @@ fn garbage_parameters_and_bodies_are_errors() {
     box_obj(&d, "box.obj", 1.7);
     std::fs::write(d.join("typo.json"), r#"{"map_sise": 64}"#).expect("write");
     let quick = [
-        "drape", "--frames", "1", "--map-size", "16", "--garment", "sheet:16",
+        "drape",
+        "--frames",
+        "1",
+        "--map-size",
+        "16",
+        "--garment",
+        "sheet:16",
     ];
     let with = |extra: &[&'static str]| -> Vec<&'static str> {
         let mut v = quick.to_vec();
@@ -414,12 +481,24 @@ fn garbage_parameters_and_bodies_are_errors() {
     // a whole drape report as --params: its params.all is taken
     let mut c = tryon();
     c.current_dir(&d).args(with(&[
-        "--avatar", "box.obj", "--friction", "0.25", "--report", "r.json",
+        "--avatar",
+        "box.obj",
+        "--friction",
+        "0.25",
+        "--report",
+        "r.json",
     ]));
     assert_eq!(run(c).code, Some(0));
     let mut c = tryon();
     c.current_dir(&d).args([
-        "drape", "--frames", "1", "--garment", "sheet:16", "--avatar", "box.obj", "--params",
+        "drape",
+        "--frames",
+        "1",
+        "--garment",
+        "sheet:16",
+        "--avatar",
+        "box.obj",
+        "--params",
         "r.json",
     ]);
     let mut c2 = c;
@@ -459,7 +538,12 @@ fn huge_work_is_refused_before_it_starts() {
     box_obj(&d, "box.obj", 1.7);
     square_pattern(&d, "tent.json", 1000.0);
     let t = Instant::now();
-    refused(&d, &["inspect", "tent.json"], &["--max-particles", "tent.json"], &[]);
+    refused(
+        &d,
+        &["inspect", "tent.json"],
+        &["--max-particles", "tent.json"],
+        &[],
+    );
     refused(
         &d,
         &["drape", "--avatar", "box.obj", "--garment", "sheet:4000000"],
@@ -491,15 +575,64 @@ fn messages_name_the_real_problem() {
         .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8)
         .collect();
     std::fs::write(d.join("noise.obj"), &noise).expect("write");
-    refused(&d, &["inspect", "glb.obj"], &["GLB", "rename it to .glb"], &[]);
-    refused(&d, &["inspect", "noise.obj"], &["binary data, not OBJ text"], &[]);
+    refused(
+        &d,
+        &["inspect", "glb.obj"],
+        &["GLB", "rename it to .glb"],
+        &[],
+    );
+    refused(
+        &d,
+        &["inspect", "noise.obj"],
+        &["binary data, not OBJ text"],
+        &[],
+    );
     refused(
         &d,
         &["bench", "--scenes", "martian", "--out", "b"],
         &["martian", "bunny"],
         &[],
     );
-    assert!(!d.join("b").exists(), "no output folder for a refused bench");
+    assert!(
+        !d.join("b").exists(),
+        "no output folder for a refused bench"
+    );
+}
+
+/// Class 3 and 7 with the GPU: a screenshot into a new folder is written whole, and a
+/// successful GPU command prints no `XDG_RUNTIME_DIR is invalid` noise. Skips (said so) when
+/// no adapter is available.
+#[cfg(feature = "viewer")]
+#[test]
+fn screenshots_succeed_quietly() {
+    let d = dir("gpu");
+    box_obj(&d, "box.obj", 1.7);
+    let mut c = tryon();
+    c.current_dir(&d)
+        .args([
+            "drape",
+            "--avatar",
+            "box.obj",
+            "--frames",
+            "1",
+            "--map-size",
+            "16",
+            "--garment",
+            "sheet:16",
+            "--screenshot",
+            "shots/new/s.png",
+        ])
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("WAYLAND_DISPLAY");
+    let r = run(c);
+    if r.code != Some(0) && (r.stderr.contains("adapter") || r.stderr.contains("GPU")) {
+        eprintln!("skipped: no GPU adapter ({})", r.stderr.trim());
+        return;
+    }
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    assert!(!r.stderr.contains("XDG_RUNTIME_DIR"), "{}", r.stderr);
+    let png = std::fs::read(d.join("shots/new/s.png")).expect("screenshot");
+    assert!(png.starts_with(b"\x89PNG"), "a whole PNG");
 }
 
 /// Issue 15: the viewer's flags work without the `view` subcommand (no display here, so the

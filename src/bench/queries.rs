@@ -174,10 +174,7 @@ pub fn load_scenes(data: &Path, params: &SimParams) -> (Vec<BenchScene>, Vec<Str
     ];
     for (name, avatar, units, garment, paper) in specs {
         if !avatar.is_file() {
-            notes.push(format!(
-                "{name}: skipped, {} not found",
-                avatar.display()
-            ));
+            notes.push(format!("{name}: skipped, {} not found", avatar.display()));
             continue;
         }
         if let GarmentSpec::Pattern(p) = &garment {

@@ -27,10 +27,8 @@ pub fn run(a: InspectArgs) -> anyhow::Result<()> {
         // the facts mesh the pattern at the default spacing: estimate that work first
         let params = SimParams::default();
         let pattern = tryon::garment::read_pattern(&a.path)?;
-        let n = tryon::garment::pattern::estimate_particles(
-            &pattern,
-            params.particle_spacing_m as f64,
-        );
+        let n =
+            tryon::garment::pattern::estimate_particles(&pattern, params.particle_spacing_m as f64);
         let n = n.min(usize::MAX as f64) as usize;
         super::scene_args::check_particles(
             &a.path.display().to_string(),
@@ -38,7 +36,8 @@ pub fn run(a: InspectArgs) -> anyhow::Result<()> {
             &params,
             a.max_particles,
         )?;
-        let spinner = super::progress::spinner(n, &format!("meshing the pattern (about {n} particles)"));
+        let spinner =
+            super::progress::spinner(n, &format!("meshing the pattern (about {n} particles)"));
         let facts = tryon::garment::inspect_pattern_json(&a.path)?;
         spinner.finish_and_clear();
         facts

@@ -52,6 +52,9 @@ enum Command {
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
+    if !matches!(cli.command, None | Some(Command::View(_))) {
+        quiet_wayland_probe();
+    }
     match cli.command {
         None => view(cli.view),
         Some(Command::View(a)) => view(a),
@@ -64,6 +67,22 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         #[cfg(feature = "viewer")]
         Some(Command::Compare(a)) => compare::run(a),
         Some(Command::Bench(a)) => bench::run(a),
+    }
+}
+
+/// Headless commands never need a Wayland compositor, but the GPU adapter probe (wgpu's EGL
+/// backend, through libwayland-client) prints "XDG_RUNTIME_DIR is invalid or not set" on
+/// every run where that variable is unset, successful or not. With `WAYLAND_DISPLAY` an
+/// absolute path libwayland tries only that socket, and a missing one fails silently. Called
+/// before any thread starts.
+fn quiet_wayland_probe() {
+    let runtime_dir_ok =
+        std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_absolute());
+    if !runtime_dir_ok
+        && std::env::var_os("WAYLAND_DISPLAY").is_none()
+        && std::env::var_os("WAYLAND_SOCKET").is_none()
+    {
+        std::env::set_var("WAYLAND_DISPLAY", "/nonexistent/tryon-headless-no-wayland");
     }
 }
 

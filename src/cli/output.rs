@@ -118,7 +118,10 @@ impl Outputs {
                 );
             }
             std::fs::create_dir_all(folder).map_err(|e| {
-                anyhow::anyhow!("{flag} {shown}: cannot create folder {}: {e}", folder.display())
+                anyhow::anyhow!(
+                    "{flag} {shown}: cannot create folder {}: {e}",
+                    folder.display()
+                )
             })?;
         }
         let name = path
@@ -143,7 +146,10 @@ impl Outputs {
                 .open(&tmp)
                 .and_then(|_| std::fs::remove_file(&tmp))
                 .map_err(|e| {
-                    anyhow::anyhow!("{flag} {shown}: cannot write in folder {}: {e}", folder.display())
+                    anyhow::anyhow!(
+                        "{flag} {shown}: cannot write in folder {}: {e}",
+                        folder.display()
+                    )
                 })?;
         }
         self.planned.push(key);
@@ -169,10 +175,15 @@ impl OutputFile {
         mut self,
         write: impl FnOnce(&Path) -> anyhow::Result<()>,
     ) -> anyhow::Result<()> {
-        write(&self.tmp).map_err(|e| anyhow::anyhow!("{} {}: {e:#}", self.flag, self.path.display()))?;
+        write(&self.tmp)
+            .map_err(|e| anyhow::anyhow!("{} {}: {e:#}", self.flag, self.path.display()))?;
         if !self.direct {
             std::fs::rename(&self.tmp, &self.path).map_err(|e| {
-                anyhow::anyhow!("{} {}: cannot move the finished file into place: {e}", self.flag, self.path.display())
+                anyhow::anyhow!(
+                    "{} {}: cannot move the finished file into place: {e}",
+                    self.flag,
+                    self.path.display()
+                )
             })?;
         }
         self.committed = true;

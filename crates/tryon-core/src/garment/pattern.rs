@@ -275,10 +275,13 @@ impl Pattern {
 /// Reads and validates a pattern file.
 pub fn read_pattern(path: &Path) -> Result<Pattern, PatternError> {
     let file = path.display().to_string();
-    let text = crate::mesh::read::read_input_text(path, crate::mesh::read::PATTERN).map_err(|source| PatternError::Io {
-        file: file.clone(),
-        source,
-    })?;
+    let text =
+        crate::mesh::read::read_input_text(path, crate::mesh::read::PATTERN).map_err(|source| {
+            PatternError::Io {
+                file: file.clone(),
+                source,
+            }
+        })?;
     let name = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -304,7 +307,12 @@ pub fn panel_particle_estimates(pattern: &Pattern, spacing_m: f64) -> Vec<(f64, 
                 .sum();
             let area_m2 = super::curve::loop_signed_area(&curves).abs() / (u * u);
             let interior = area_m2 / (spacing_m * spacing_m) * 2.0 / 3f64.sqrt();
-            let particles = boundary + if interior.is_finite() { interior } else { f64::MAX };
+            let particles = boundary
+                + if interior.is_finite() {
+                    interior
+                } else {
+                    f64::MAX
+                };
             (particles, area_m2)
         })
         .collect()

@@ -336,7 +336,10 @@ fn sniff(bytes: &[u8]) -> Option<&'static str> {
         (b"\xFF\xD8\xFF", "a JPEG image"),
         (b"PK\x03\x04", "a ZIP archive; unpack it first"),
         (b"\x1F\x8B", "gzip-compressed data; unpack it first"),
-        (b"Kaydara FBX Binary", "an FBX file; convert it to glTF/GLB (e.g. with Blender)"),
+        (
+            b"Kaydara FBX Binary",
+            "an FBX file; convert it to glTF/GLB (e.g. with Blender)",
+        ),
         (b"ply\n", "a PLY file; convert it to glTF/GLB or OBJ"),
         (b"ply\r\n", "a PLY file; convert it to glTF/GLB or OBJ"),
         (b"\x7FELF", "an executable program"),
@@ -410,7 +413,8 @@ fn finish(path: &Path, raw: RawMesh, units: Units) -> Result<LoadedMesh, ImportE
         }
     }
     let bbox = super::Aabb::from_points(&positions);
-    if !(bbox.size().max_element() > ZERO_SIZE_M) {
+    // positions are finite here, so the extent is a number
+    if bbox.size().max_element() <= ZERO_SIZE_M {
         return Err(ImportError::ZeroSize {
             path: path.into(),
             at: format!("{:?} m", bbox.min.to_array()),

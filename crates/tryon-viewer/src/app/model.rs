@@ -145,17 +145,17 @@ impl Settings {
                 for (name, value) in saved_params {
                     let mut trial = params.clone();
                     trial.insert(name.clone(), value.clone());
-                    let why = match serde_json::from_value::<SimParams>(Value::Object(trial.clone()))
-                    {
-                        Ok(p) => match p.validate() {
-                            Ok(()) => {
-                                params = trial;
-                                continue;
-                            }
-                            Err(e) => e.reason,
-                        },
-                        Err(e) => e.to_string(),
-                    };
+                    let why =
+                        match serde_json::from_value::<SimParams>(Value::Object(trial.clone())) {
+                            Ok(p) => match p.validate() {
+                                Ok(()) => {
+                                    params = trial;
+                                    continue;
+                                }
+                                Err(e) => e.reason,
+                            },
+                            Err(e) => e.to_string(),
+                        };
                     let default = params.get(&name).map(|d| d.to_string()).unwrap_or_default();
                     warnings.push(format!(
                         "saved {name} = {value} not used ({why}); default {default}"
@@ -211,7 +211,13 @@ mod settings_tests {
         assert_eq!(s.params.friction, 0.3, "a good value is kept");
         assert!(!s.show_stats, "a good value is kept");
         assert_eq!(s.msaa, d.msaa);
-        for name in ["map_size", "epsilon_m", "particle_spacing_m", "frame_dt_s", "msaa"] {
+        for name in [
+            "map_size",
+            "epsilon_m",
+            "particle_spacing_m",
+            "frame_dt_s",
+            "msaa",
+        ] {
             assert!(
                 warnings.iter().any(|w| w.contains(name)),
                 "{name} not named: {warnings:?}"
