@@ -32,7 +32,10 @@ pub fn run(a: BakeArgs) -> anyhow::Result<()> {
     }
     let body = a.scene.load_avatar()?.mesh;
     let t = Instant::now();
-    let maps = tryon::bake::bake_cpu(&body, params.epsilon_m, params.map_size)?;
+    let spinner = super::progress::bake_spinner(params.map_size);
+    let maps = tryon::bake::bake_cpu(&body, params.epsilon_m, params.map_size);
+    spinner.finish_and_clear();
+    let maps = maps?;
     let ms = t.elapsed().as_secs_f64() * 1e3;
     for (side, kind, out) in files {
         let img = picture(&maps, side, kind);

@@ -106,7 +106,10 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
     let json_path = sibling(&a.out, "", "json");
     let json_out = outs.plan("--out (its JSON summary)", &json_path, &["json"])?;
     let scene = a.scene.load_scene(&params)?;
-    let maps = tryon::bake::bake_cpu(&scene.body, params.epsilon_m, params.map_size)?;
+    let spinner = super::progress::bake_spinner(params.map_size);
+    let maps = tryon::bake::bake_cpu(&scene.body, params.epsilon_m, params.map_size);
+    spinner.finish_and_clear();
+    let maps = maps?;
     let mk = |mode: CollisionMode| {
         let mut s = Simulation::new(
             scene.cloth.clone(),

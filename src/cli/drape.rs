@@ -56,7 +56,10 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
     };
     let scene = a.scene.load_scene(&params)?;
     let t = Instant::now();
-    let maps = tryon::bake::bake_cpu(&scene.body, params.epsilon_m, params.map_size)?;
+    let spinner = super::progress::bake_spinner(params.map_size);
+    let maps = tryon::bake::bake_cpu(&scene.body, params.epsilon_m, params.map_size);
+    spinner.finish_and_clear();
+    let maps = maps?;
     let bake_ms = t.elapsed().as_secs_f64() * 1e3;
     let mut sim = Simulation::new(scene.cloth, maps, params.clone());
     sim.weld = scene.weld;

@@ -36,8 +36,7 @@ pub fn run(a: InspectArgs) -> anyhow::Result<()> {
             &params,
             a.max_particles,
         )?;
-        let spinner =
-            super::progress::spinner(n, &format!("meshing the pattern (about {n} particles)"));
+        let spinner = super::progress::garment_spinner(n);
         let facts = tryon::garment::inspect_pattern_json(&a.path)?;
         spinner.finish_and_clear();
         facts

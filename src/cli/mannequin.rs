@@ -47,7 +47,10 @@ pub fn run(a: MannequinArgs) -> anyhow::Result<()> {
         arm_length_m: a.arm_length.unwrap_or(d.arm_length_m),
     };
     let out = super::output::Outputs::default().plan("--out", &a.out, &["glb", "obj"])?;
-    let mesh = make_mannequin(&m).map_err(|e| anyhow::anyhow!("make-mannequin: {e}"))?;
+    let spinner = super::progress::spinner(true, "building the mannequin (10-45 s)");
+    let mesh = make_mannequin(&m).map_err(|e| anyhow::anyhow!("make-mannequin: {e}"));
+    spinner.finish_and_clear();
+    let mesh = mesh?;
     let is_obj = a
         .out
         .extension()

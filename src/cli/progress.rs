@@ -4,12 +4,33 @@
 use indicatif::{ProgressBar, ProgressStyle};
 use std::time::Duration;
 
-/// Garments smaller than this build in well under a second: no spinner.
+/// Garments smaller than this build in under a second (the 14,116-particle t-shirt: 0.6 s for
+/// `tryon inspect` in a dev build on the shared 2-core machine): no spinner.
 const SPINNER_PARTICLES: usize = 20_000;
 
-/// A spinner with `message` while a garment of `particles` is built (hidden when small).
-pub fn spinner(particles: usize, message: &str) -> ProgressBar {
-    if particles < SPINNER_PARTICLES {
+/// Maps smaller than this (pixels a side) bake in under a second (CPU baker, default
+/// mannequin, dev build: 1024: 0.16 s, 2048: 0.87 s): no spinner.
+const SPINNER_MAP_SIZE: u32 = 2048;
+
+/// A spinner while a garment of `particles` is built (none when it is small).
+pub fn garment_spinner(particles: usize) -> ProgressBar {
+    spinner(
+        particles >= SPINNER_PARTICLES,
+        &format!("building the garment (about {particles} particles)"),
+    )
+}
+
+/// A spinner while the body maps of `map_size` pixels a side bake (none when small).
+pub fn bake_spinner(map_size: u32) -> ProgressBar {
+    spinner(
+        map_size >= SPINNER_MAP_SIZE,
+        &format!("baking the {map_size}x{map_size} body maps"),
+    )
+}
+
+/// A spinner with `message` for work of unknown length; hidden unless `show`.
+pub fn spinner(show: bool, message: &str) -> ProgressBar {
+    if !show {
         return ProgressBar::hidden();
     }
     let pb = ProgressBar::new_spinner().with_message(message.to_string());

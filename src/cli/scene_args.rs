@@ -172,10 +172,7 @@ impl SceneArgs {
     pub fn load_scene(&self, params: &SimParams) -> anyhow::Result<Scene> {
         let loaded = self.load_avatar()?;
         let particles = self.check_garment_size(params)?;
-        let spinner = super::progress::spinner(
-            particles,
-            &format!("building the garment (about {particles} particles)"),
-        );
+        let spinner = super::progress::garment_spinner(particles);
         let scene = Scene::from_loaded(loaded, &self.avatar_path(), &self.garment_spec()?, params);
         spinner.finish_and_clear();
         scene
