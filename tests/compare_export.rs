@@ -33,7 +33,7 @@ fn draped_cloth() -> tryon::cloth::Cloth {
         sim.step_frame();
     }
     assert!(!sim.cloth.has_nan());
-    sim.cloth
+    sim.into_cloth()
 }
 
 fn check_round_trip(ext: &str) {

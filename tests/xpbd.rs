@@ -118,7 +118,7 @@ fn result_does_not_depend_on_the_thread_count() {
             for _ in 0..40 {
                 sim.step_frame();
             }
-            (sim.cloth.pos, sim.totals.contacts)
+            (sim.cloth.pos.clone(), sim.totals.contacts)
         })
     };
     let (a, ca) = run(1);

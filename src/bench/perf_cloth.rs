@@ -37,7 +37,7 @@ fn settled(
     for _ in 0..frames {
         sim.step_frame();
     }
-    Ok(sim.cloth)
+    Ok(sim.into_cloth())
 }
 
 /// Wall time of one call of `f`, seconds.
@@ -72,7 +72,7 @@ fn measure(
         let optimised = || {
             let mut c = c0.clone();
             for _ in 0..steps {
-                step::advance(&mut c, params, &plan, 1.0, None, false);
+                step::advance(&mut c, params, &plan, plan.dt_s, 1.0, None, false);
             }
             c
         };

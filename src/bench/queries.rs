@@ -10,17 +10,16 @@
 
 use super::exact_ref::ExactRef;
 use super::Collider;
-use crate::cloth::step::{self, StepPlan};
+use crate::cloth::step;
 use crate::cloth::Cloth;
 use crate::collide::{response, CollisionStats};
 use crate::mesh::import::{load_mesh, Units};
 use crate::mesh::{Aabb, TriMesh};
 use crate::params::SimParams;
 use crate::scene::{build_cloth, GarmentSpec};
-use crate::sim::WeldFn;
+use crate::sim::{BodyCollider, Pipeline, WeldFn};
 use glam::Vec3;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 /// The paper's Table 1 row a scene is compared with.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -303,9 +302,56 @@ pub enum DrapeCollider<'a> {
     ExactSwept(&'a ExactRef),
 }
 
-/// Drapes `scene` for `frames` frames with `collider`, mirroring `Simulation::step_frame`
-/// (same force, integration, collision and weld order). With `record_snapshots > 0` about that
-/// many snapshots are recorded, evenly spaced over the steps. `tick` is called once a frame.
+impl BodyCollider for DrapeCollider<'_> {
+    fn collide(&self, p: &SimParams, c: &mut Cloth, skip: &[bool]) -> CollisionStats {
+        match self {
+            DrapeCollider::Plain(col) => {
+                col.collide(p, &c.prev, &mut c.pos, &mut c.vel, skip, &mut c.in_contact)
+            }
+            DrapeCollider::ExactSwept(e) => super::collide_exact(
+                e,
+                true,
+                p.friction,
+                p.restitution,
+                &c.prev,
+                &mut c.pos,
+                &mut c.vel,
+                skip,
+                &mut c.in_contact,
+            ),
+        }
+    }
+
+    /// The exact drape's once-a-frame winding-number sweep: any particle found inside goes to
+    /// the closest surface point.
+    fn end_frame(&self, p: &SimParams, c: &mut Cloth) -> CollisionStats {
+        let mut stats = CollisionStats::default();
+        if let DrapeCollider::ExactSwept(e) = self {
+            for i in 0..c.pos.len() {
+                if !c.pinned[i] && e.is_inside(c.pos[i]) {
+                    let k = e.nearest_contact(c.prev[i], c.pos[i]);
+                    c.pos[i] = k.point;
+                    c.vel[i] = response::respond(c.vel[i], k.normal, p.friction, p.restitution);
+                    c.in_contact[i] = true;
+                    stats.degenerate += 1;
+                    stats.contacts += 1;
+                }
+            }
+        }
+        stats
+    }
+
+    fn floor_y_m(&self) -> Option<f32> {
+        None
+    }
+}
+
+/// Drapes `scene` for `frames` frames with `collider` through the frame pipeline
+/// ([`Pipeline::step_frame`]: the same stages and guard as the viewer and `tryon drape`), with
+/// sleeping off so that every particle is queried every step, and without the ground plane
+/// (it measures collision with the body alone). With `record_snapshots > 0`
+/// about that many snapshots are recorded, evenly spaced over the steps, after the integrate
+/// stage. `tick` is called once a frame.
 pub fn drape(
     scene: &BenchScene,
     collider: &DrapeCollider<'_>,
@@ -313,10 +359,12 @@ pub fn drape(
     record_snapshots: usize,
     tick: &mut dyn FnMut(),
 ) -> DrapeRun {
-    let p = scene.params.clamped();
-    let mut cloth = scene.cloth.clone();
-    let mut plan: StepPlan = step::stable_step(&cloth, &p);
-    let mut dirty = false;
+    let p = SimParams {
+        sleep_speed_m_per_s: 0.0,
+        ..scene.params.clamped()
+    };
+    let mut pipe = Pipeline::new(scene.cloth.clone(), &p);
+    pipe.weld = scene.weld;
     let mut run = DrapeRun {
         frames,
         queries: QuerySet {
@@ -325,100 +373,43 @@ pub fn drape(
         },
         ..Default::default()
     };
-    let total_steps = frames as u64 * plan.substeps as u64;
+    let substeps = step::stable_step(&scene.cloth, &p).substeps;
+    let total_steps = frames as u64 * substeps as u64;
     let every = if record_snapshots > 0 {
         (total_steps / record_snapshots as u64).max(1)
     } else {
         u64::MAX
     };
-    let mut t = 0.0f64;
     let mut step_no = 0u64;
+    let snapshots = &mut run.queries.snapshots;
+    let mut record = |c: &Cloth| {
+        if every != u64::MAX && step_no % every == every / 2 {
+            snapshots.push(Snapshot {
+                prev: c.prev.clone(),
+                pos: c.pos.clone(),
+                vel: c.vel.clone(),
+                pinned: c.pinned.clone(),
+            });
+        }
+        step_no += 1;
+    };
+    let mut nan = false;
     for _ in 0..frames {
-        if dirty
-            || plan.stretch_c.len() != cloth.stretch.len()
-            || plan.bend_c.len() != cloth.bend.len()
-        {
-            plan = step::stable_step(&cloth, &p);
-            dirty = false;
-        }
-        cloth.in_contact.iter_mut().for_each(|c| *c = false);
-        for _ in 0..plan.substeps {
-            let ease = if p.gravity_ease_s > 0.0 {
-                (t / p.gravity_ease_s as f64).min(1.0) as f32
-            } else {
-                1.0
-            };
-            let t0 = Instant::now();
-            step::accumulate_forces(&mut cloth, &p, &plan, ease);
-            step::integrate(&mut cloth, plan.dt_s);
-            let t1 = Instant::now();
-            if every != u64::MAX && step_no % every == every / 2 {
-                run.queries.snapshots.push(Snapshot {
-                    prev: cloth.prev.clone(),
-                    pos: cloth.pos.clone(),
-                    vel: cloth.vel.clone(),
-                    pinned: cloth.pinned.clone(),
-                });
-            }
-            let t1b = Instant::now();
-            let c = &mut cloth;
-            let stats: CollisionStats = match collider {
-                DrapeCollider::Plain(col) => col.collide(
-                    &p,
-                    &c.prev,
-                    &mut c.pos,
-                    &mut c.vel,
-                    &c.pinned,
-                    &mut c.in_contact,
-                ),
-                DrapeCollider::ExactSwept(e) => super::collide_exact(
-                    e,
-                    true,
-                    p.friction,
-                    p.restitution,
-                    &c.prev,
-                    &mut c.pos,
-                    &mut c.vel,
-                    &c.pinned,
-                    &mut c.in_contact,
-                ),
-            };
-            let t2 = Instant::now();
-            run.cloth_ms += (t1 - t0).as_secs_f64() * 1e3;
-            run.collision_ms += (t2 - t1b).as_secs_f64() * 1e3;
-            run.contacts += stats.contacts as u64;
-            run.degenerate += stats.degenerate as u64;
-            t += plan.dt_s as f64;
-            step_no += 1;
-        }
-        if let DrapeCollider::ExactSwept(e) = collider {
-            let t0 = Instant::now();
-            let c = &mut cloth;
-            for i in 0..c.pos.len() {
-                if !c.pinned[i] && e.is_inside(c.pos[i]) {
-                    let k = e.nearest_contact(c.prev[i], c.pos[i]);
-                    c.pos[i] = k.point;
-                    c.vel[i] = response::respond(c.vel[i], k.normal, p.friction, p.restitution);
-                    c.in_contact[i] = true;
-                    run.degenerate += 1;
-                    run.contacts += 1;
-                }
-            }
-            run.collision_ms += t0.elapsed().as_secs_f64() * 1e3;
-        }
-        if let Some(weld) = scene.weld {
-            if weld(&mut cloth, &p) > 0 {
-                dirty = true;
-            }
-        }
-        run.steps += plan.substeps as u64;
+        pipe.step_frame(&p, collider, &mut record);
         tick();
-        if cloth.has_nan() {
-            run.nan = true;
+        if pipe.cloth.has_nan() || pipe.totals.stopped {
+            nan = true;
             break;
         }
     }
-    run.cloth = cloth;
+    let t = pipe.state.totals;
+    run.steps = t.steps;
+    run.cloth_ms = t.cloth_ms;
+    run.collision_ms = t.collision_ms;
+    run.contacts = t.contacts;
+    run.degenerate = t.degenerate;
+    run.nan = nan;
+    run.cloth = pipe.state.cloth;
     run
 }
 

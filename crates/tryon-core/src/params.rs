@@ -138,6 +138,9 @@ pub struct SimParams {
     /// speed × frame time for a while stops being stepped until the force on it changes;
     /// metres per second, 0 turns sleeping off. Default: 0.005.
     pub sleep_speed_m_per_s: f32,
+    /// A floor at the body's lowest point (its ε-offset soles) that the cloth collides with,
+    /// with the same friction and restitution. Default: true.
+    pub ground: bool,
 }
 
 impl Default for SimParams {
@@ -166,6 +169,7 @@ impl Default for SimParams {
             integrator: Integrator::ExplicitEuler,
             xpbd_substeps: 20,
             sleep_speed_m_per_s: 0.005,
+            ground: true,
         }
     }
 }
@@ -338,7 +342,7 @@ macro_rules! spec_u32 {
 }
 
 /// Every numeric parameter: ranges, slider ranges, units and help. The non-numeric fields
-/// (`collision`, `slide`, `integrator`) are enums and flags with their own types.
+/// (`collision`, `slide`, `integrator`, `ground`) are enums and flags with their own types.
 pub static SPECS: &[ParamSpec] = &[
     spec_u32!(
         map_size,
@@ -594,7 +598,7 @@ pub fn all_keys() -> impl Iterator<Item = &'static str> {
     SPECS
         .iter()
         .map(|s| s.key)
-        .chain(["collision", "slide", "integrator"])
+        .chain(["collision", "slide", "integrator", "ground"])
 }
 
 impl SimParams {

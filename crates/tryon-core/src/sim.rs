@@ -1,15 +1,63 @@
-//! The simulation loop: integrate the cloth, then collide every particle against the body maps,
-//! once per integration step; keeps per-stage timers for the UI and the reports.
+//! The frame pipeline: every frame runs the same named stages whatever the integrator,
+//! integrate → collide (once per step), then weld → sleep, all under the divergence guard,
+//! which checkpoints the whole [`SimState`] and rolls it back on a fault. The integrator is a
+//! strategy behind one trait ([`integrator::Integrator`]); the body is a [`BodyCollider`] (the
+//! baked maps in the product, the exact mesh in the benchmark's reference drapes). Each stage
+//! books its time and items in [`StageCounters`], and time spent in rolled-back attempts has its
+//! own bucket.
 
 use crate::cloth::sleep::SleepState;
 use crate::cloth::{step, Cloth, StepPlan};
 use crate::collide::{collide_particles, BodyMaps, CollisionStats};
 use crate::params::SimParams;
 use glam::Vec3;
+use std::sync::Arc;
 use std::time::Instant;
 
 pub mod guard;
+pub mod integrator;
 pub use guard::{Fault, GuardConfig};
+pub use integrator::Integrator;
+
+/// Time and items of each stage, for one frame or summed over many.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageCounters {
+    /// Integrate stage (forces / constraint solve and the position update), milliseconds.
+    pub integrate_ms: f64,
+    /// Integrator iterations (1 per step for direct steps).
+    pub iterations: u64,
+    /// Collide stage (detection and response, Eq. 4, §2.4, Eq. 5), milliseconds.
+    pub collide_ms: f64,
+    /// Particles the collide stage tested (awake, not pinned), summed over steps.
+    pub collide_particles: u64,
+    /// Weld stage, milliseconds.
+    pub weld_ms: f64,
+    /// Sleep stage, milliseconds.
+    pub sleep_ms: f64,
+    /// Guard stage (checkpoint and checks), milliseconds.
+    pub guard_ms: f64,
+    /// Time spent in attempts the guard rolled back (all stages), milliseconds.
+    pub rolled_back_ms: f64,
+}
+
+impl StageCounters {
+    /// Adds `o` to `self`.
+    pub fn add(&mut self, o: &StageCounters) {
+        self.integrate_ms += o.integrate_ms;
+        self.iterations += o.iterations;
+        self.collide_ms += o.collide_ms;
+        self.collide_particles += o.collide_particles;
+        self.weld_ms += o.weld_ms;
+        self.sleep_ms += o.sleep_ms;
+        self.guard_ms += o.guard_ms;
+        self.rolled_back_ms += o.rolled_back_ms;
+    }
+
+    /// Time of the stages of the accepted attempt, milliseconds.
+    pub fn accepted_ms(&self) -> f64 {
+        self.integrate_ms + self.collide_ms + self.weld_ms + self.sleep_ms
+    }
+}
 
 /// What one frame did and cost.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -18,10 +66,12 @@ pub struct FrameStats {
     pub substeps: u32,
     /// Integration step, seconds.
     pub dt_s: f32,
-    /// Collision detection + response time this frame, milliseconds.
+    /// Collision detection + response time this frame (the collide stage), milliseconds.
     pub collision_ms: f64,
-    /// Cloth forces + integration time this frame, milliseconds.
+    /// Cloth forces + integration time this frame (the integrate stage), milliseconds.
     pub cloth_ms: f64,
+    /// Every stage's time and items.
+    pub stages: StageCounters,
     /// Particle collisions resolved this frame (summed over steps).
     pub contacts: usize,
     /// Of those, resolved by the ±z fallback.
@@ -49,10 +99,12 @@ pub struct Totals {
     pub frames: u64,
     /// Integration steps simulated.
     pub steps: u64,
-    /// Summed collision time, milliseconds.
+    /// Summed collision time (accepted attempts only), milliseconds.
     pub collision_ms: f64,
-    /// Summed cloth time, milliseconds.
+    /// Summed cloth time (accepted attempts only), milliseconds.
     pub cloth_ms: f64,
+    /// Every stage's summed time and items; rolled-back attempts in their own bucket.
+    pub stages: StageCounters,
     /// Summed contacts.
     pub contacts: u64,
     /// Summed contacts resolved by the ±z fallback.
@@ -67,54 +119,332 @@ pub struct Totals {
     pub stopped: bool,
 }
 
+impl Totals {
+    /// Books an accepted frame.
+    fn add_frame(&mut self, fs: &FrameStats) {
+        self.frames += 1;
+        self.steps += fs.substeps as u64;
+        self.collision_ms += fs.collision_ms;
+        self.cloth_ms += fs.cloth_ms;
+        self.stages.add(&fs.stages);
+        self.contacts += fs.contacts as u64;
+        self.degenerate += fs.degenerate as u64;
+    }
+}
+
 /// Seam welding hook: called once per frame, returns how many pairs it welded.
 pub type WeldFn = fn(&mut Cloth, &SimParams) -> usize;
 
-/// A cloth colliding with one baked body.
-pub struct Simulation {
-    /// Parameters (validated; the UI writes them through [`Simulation::set_params`]).
-    params: SimParams,
-    /// The body maps the collision reads.
-    maps: BodyMaps,
+/// What the cloth collides with, in the collide stage.
+pub trait BodyCollider: Sync {
+    /// Detection and response between P' (`cloth.prev`) and P (`cloth.pos`) for every particle
+    /// not in `skip`; sets `cloth.in_contact` for those that collided.
+    fn collide(&self, p: &SimParams, cloth: &mut Cloth, skip: &[bool]) -> CollisionStats;
+
+    /// Once a frame after the steps, for colliders that sweep what the per-step test cannot
+    /// see; nothing by default.
+    fn end_frame(&self, _p: &SimParams, _cloth: &mut Cloth) -> CollisionStats {
+        CollisionStats::default()
+    }
+
+    /// Height of the floor under the body (its lowest point), metres, if it has one.
+    fn floor_y_m(&self) -> Option<f32>;
+}
+
+impl BodyCollider for BodyMaps {
+    fn collide(&self, p: &SimParams, c: &mut Cloth, skip: &[bool]) -> CollisionStats {
+        collide_particles(
+            self,
+            p.collision,
+            p.friction,
+            p.restitution,
+            p.slide,
+            &c.prev,
+            &mut c.pos,
+            &mut c.vel,
+            skip,
+            &mut c.in_contact,
+        )
+    }
+
+    fn floor_y_m(&self) -> Option<f32> {
+        // the maps' box bounds the ε-offset body
+        Some(self.frame.center.y - 0.5 * self.frame.size.y)
+    }
+}
+
+/// Every piece of state a frame changes, in one place: the guard checkpoints and restores it
+/// whole (cloth, sleep state, clock and totals).
+#[derive(Debug, Clone)]
+pub struct SimState {
     /// The cloth being simulated.
     pub cloth: Cloth,
-    /// The cloth as it started, for [`Simulation::reset`].
-    initial: Cloth,
-    plan: StepPlan,
-    plan_dirty: bool,
+    /// Which particles sleep (see `cloth::sleep`).
+    pub sleep: SleepState,
     /// Simulated time since the start, seconds.
     pub time_s: f64,
     /// Totals since the start.
     pub totals: Totals,
+}
+
+/// The frame pipeline over one cloth: its state, the step planner's facts, the integrator
+/// strategy and the guard. [`Simulation`] drives it against baked maps; the benchmark drives it
+/// against its own colliders.
+pub struct Pipeline {
+    /// The state the frames change.
+    pub state: SimState,
+    plan: StepPlan,
+    plan_dirty: bool,
+    integrator: Box<dyn Integrator>,
     /// Optional welding of close seam pairs (set by garment loading).
     pub weld: Option<WeldFn>,
-    /// XPBD constraints, built on the first XPBD frame and whenever the topology changes.
-    xpbd: Option<crate::cloth::xpbd::XpbdSolver>,
     /// Divergence guard state ([`guard`]).
     guard: guard::GuardState,
-    /// Which particles sleep (see `cloth::sleep`).
-    sleep: SleepState,
+}
+
+impl std::ops::Deref for Pipeline {
+    type Target = SimState;
+    fn deref(&self) -> &SimState {
+        &self.state
+    }
+}
+
+impl std::ops::DerefMut for Pipeline {
+    fn deref_mut(&mut self) -> &mut SimState {
+        &mut self.state
+    }
+}
+
+/// Gravity ease-in factor at time `t_s`.
+fn gravity_scale(p: &SimParams, t_s: f64) -> f32 {
+    if p.gravity_ease_s > 0.0 {
+        (t_s / p.gravity_ease_s as f64).min(1.0) as f32
+    } else {
+        1.0
+    }
+}
+
+fn ms_since(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+impl Pipeline {
+    /// A pipeline over `cloth` with the integrator `params.integrator` names.
+    pub fn new(cloth: Cloth, params: &SimParams) -> Pipeline {
+        Pipeline {
+            plan: step::stable_step(&cloth, params),
+            plan_dirty: false,
+            integrator: integrator::make(params.integrator),
+            weld: None,
+            guard: guard::GuardState::default(),
+            state: SimState {
+                cloth,
+                sleep: SleepState::default(),
+                time_s: 0.0,
+                totals: Totals::default(),
+            },
+        }
+    }
+
+    /// New parameters: the step is re-planned, sleepers wake, the integrator follows
+    /// `params.integrator`.
+    pub fn params_changed(&mut self, params: &SimParams) {
+        self.plan_dirty = true;
+        self.state.sleep.wake_all();
+        if self.integrator.kind() != params.integrator {
+            self.integrator = integrator::make(params.integrator);
+        }
+    }
+
+    /// Which integrator runs.
+    pub fn integrator(&self) -> &dyn Integrator {
+        self.integrator.as_ref()
+    }
+
+    fn replan(&mut self, params: &SimParams) {
+        if self.plan_dirty
+            || self.plan.stretch_c.len() != self.state.cloth.stretch.len()
+            || self.plan.bend_c.len() != self.state.cloth.bend.len()
+        {
+            self.plan = step::stable_step(&self.state.cloth, params);
+            self.plan_dirty = false;
+        }
+    }
+
+    /// True when sleeping is on and every particle sleeps.
+    pub fn at_rest(&self, params: &SimParams) -> bool {
+        params.sleep_speed_m_per_s > 0.0
+            && self.state.sleep.all_asleep()
+            && self.state.cloth.pin_until_s.iter().all(|&t| t <= 0.0)
+    }
+
+    /// The frame of a cloth at rest: only the clock advances.
+    fn rest_frame(&mut self, params: &SimParams) -> FrameStats {
+        self.state.time_s += params.frame_dt_s as f64;
+        self.state.totals.frames += 1;
+        FrameStats {
+            dt_s: self.plan.dt_s,
+            particles_in_contact: self.state.cloth.in_contact.iter().filter(|&&c| c).count(),
+            asleep: self.state.sleep.sleeping,
+            ..Default::default()
+        }
+    }
+
+    /// One frame of the stages, without the guard, at `halvings` halvings of the step.
+    /// `on_step` sees the cloth after each integrate stage, before it collides.
+    fn run_stages(
+        &mut self,
+        params: &SimParams,
+        body: &dyn BodyCollider,
+        halvings: u32,
+        on_step: &mut dyn FnMut(&Cloth),
+    ) -> FrameStats {
+        self.replan(params);
+        let p = params;
+        let (substeps, h) = self.integrator.schedule(p, &self.plan, halvings);
+        let mut fs = FrameStats {
+            substeps,
+            dt_s: h,
+            ..Default::default()
+        };
+        let st = &mut self.state;
+        let sleeping = p.sleep_speed_m_per_s > 0.0;
+        if !st.cloth.pin_until_s.is_empty() && st.cloth.release_pins(st.time_s) > 0 {
+            st.sleep.wake_all();
+        }
+        // sleep stage, frame start: sleeping particles keep their contact flag and are neither
+        // moved nor collided
+        let t = Instant::now();
+        let mut skip = Vec::new();
+        if sleeping {
+            st.sleep.begin_frame(&st.cloth);
+            let (c, a) = (&mut st.cloth, &st.sleep.asleep);
+            c.in_contact.iter_mut().zip(a).for_each(|(f, &s)| *f &= s);
+            skip = c.pinned.iter().zip(a).map(|(&p, &s)| p || s).collect();
+        } else {
+            st.cloth.in_contact.iter_mut().for_each(|c| *c = false);
+            skip.extend_from_slice(&st.cloth.pinned);
+        }
+        let awake = skip.iter().filter(|&&s| !s).count() as u64;
+        fs.stages.sleep_ms += ms_since(t);
+        let asleep = sleeping.then_some(&st.sleep.asleep[..]);
+        let t = Instant::now();
+        self.integrator.begin_frame(&st.cloth, p, asleep);
+        fs.stages.integrate_ms += ms_since(t);
+        let floor = if p.ground { body.floor_y_m() } else { None };
+        let mut time = st.time_s;
+        for k in 0..substeps {
+            // integrate
+            let t0 = Instant::now();
+            fs.stages.iterations += self.integrator.step(integrator::StepInput {
+                cloth: &mut st.cloth,
+                params: p,
+                plan: &self.plan,
+                h_s: h,
+                gravity_scale: gravity_scale(p, time),
+                asleep,
+                last: k + 1 == substeps,
+            }) as u64;
+            let t1 = Instant::now();
+            on_step(&st.cloth);
+            // collide
+            let t1b = Instant::now();
+            let mut c = body.collide(p, &mut st.cloth, &skip);
+            if let Some(y) = floor {
+                let g = crate::collide::ground::collide_ground(p, &mut st.cloth, &skip, y);
+                c.contacts += g.contacts;
+            }
+            let t2 = Instant::now();
+            fs.stages.integrate_ms += (t1 - t0).as_secs_f64() * 1e3;
+            fs.stages.collide_ms += (t2 - t1b).as_secs_f64() * 1e3;
+            fs.stages.collide_particles += awake;
+            fs.contacts += c.contacts;
+            fs.degenerate += c.degenerate;
+            time += h as f64;
+        }
+        let t = Instant::now();
+        let c = body.end_frame(p, &mut st.cloth);
+        fs.contacts += c.contacts;
+        fs.degenerate += c.degenerate;
+        fs.stages.collide_ms += ms_since(t);
+        // sleep stage, frame end
+        if sleeping {
+            let t = Instant::now();
+            if !self.integrator.gathers_forces() && st.sleep.sleeping + awake as usize > 0 {
+                // the wake test reads the net force, which this integrator does not leave
+                step::accumulate_forces(&mut st.cloth, p, &self.plan, gravity_scale(p, time));
+            }
+            st.sleep.end_frame(
+                &mut st.cloth,
+                &self.plan.layout,
+                p.sleep_speed_m_per_s,
+                p.frame_dt_s,
+                p.gravity_m_per_s2,
+            );
+            fs.asleep = st.sleep.sleeping;
+            fs.stages.sleep_ms += ms_since(t);
+        }
+        // weld
+        if let Some(weld) = self.weld {
+            let t = Instant::now();
+            fs.welded = weld(&mut st.cloth, p);
+            if fs.welded > 0 {
+                self.plan_dirty = true;
+                st.sleep.wake_all();
+            }
+            fs.stages.weld_ms += ms_since(t);
+        }
+        fs.cloth_ms = fs.stages.integrate_ms;
+        fs.collision_ms = fs.stages.collide_ms;
+        fs.particles_in_contact = st.cloth.in_contact.iter().filter(|&&c| c).count();
+        st.time_s = time;
+        st.totals.add_frame(&fs);
+        fs
+    }
+}
+
+/// A cloth colliding with one baked body: the [`Pipeline`] with its parameters, the maps and
+/// the starting cloth (for [`Simulation::reset`]). Derefs to the pipeline's [`SimState`], so
+/// `sim.cloth`, `sim.time_s` and `sim.totals` read the live state.
+pub struct Simulation {
+    /// Parameters (validated; the UI writes them through [`Simulation::set_params`]).
+    params: SimParams,
+    /// The body maps the collision reads (shared with the viewer's lanes and pictures).
+    maps: Arc<BodyMaps>,
+    /// The cloth as it started, for [`Simulation::reset`].
+    initial: Cloth,
+    /// The frame pipeline.
+    pub pipeline: Pipeline,
+}
+
+impl std::ops::Deref for Simulation {
+    type Target = Pipeline;
+    fn deref(&self) -> &Pipeline {
+        &self.pipeline
+    }
+}
+
+impl std::ops::DerefMut for Simulation {
+    fn deref_mut(&mut self) -> &mut Pipeline {
+        &mut self.pipeline
+    }
 }
 
 impl Simulation {
     /// New simulation; `params` are clamped into their valid ranges.
-    pub fn new(cloth: Cloth, maps: BodyMaps, params: SimParams) -> Simulation {
+    pub fn new(cloth: Cloth, maps: impl Into<Arc<BodyMaps>>, params: SimParams) -> Simulation {
         let params = params.clamped();
-        let plan = step::stable_step(&cloth, &params);
         Simulation {
             initial: cloth.clone(),
-            cloth,
-            maps,
+            pipeline: Pipeline::new(cloth, &params),
+            maps: maps.into(),
             params,
-            plan,
-            plan_dirty: false,
-            time_s: 0.0,
-            totals: Totals::default(),
-            weld: None,
-            xpbd: None,
-            guard: guard::GuardState::default(),
-            sleep: SleepState::default(),
         }
+    }
+
+    /// The simulated cloth, consuming the simulation.
+    pub fn into_cloth(self) -> Cloth {
+        self.pipeline.state.cloth
     }
 
     /// Current parameters.
@@ -129,8 +459,7 @@ impl Simulation {
         let params = params.clamped();
         if params != self.params {
             self.params = params;
-            self.plan_dirty = true;
-            self.sleep.wake_all();
+            self.pipeline.params_changed(&self.params);
         }
     }
 
@@ -139,216 +468,49 @@ impl Simulation {
         &self.maps
     }
 
+    /// The body maps in use, shared.
+    pub fn maps_arc(&self) -> Arc<BodyMaps> {
+        self.maps.clone()
+    }
+
     /// Swaps in freshly baked maps.
-    pub fn set_maps(&mut self, maps: BodyMaps) {
-        self.maps = maps;
-        self.sleep.wake_all();
+    pub fn set_maps(&mut self, maps: impl Into<Arc<BodyMaps>>) {
+        self.maps = maps.into();
+        self.pipeline.state.sleep.wake_all();
     }
 
     /// True when sleeping is on and every particle sleeps: the cloth is at rest and
     /// [`Simulation::step_frame`] only advances the clock.
     pub fn at_rest(&self) -> bool {
-        self.params.sleep_speed_m_per_s > 0.0
-            && self.sleep.all_asleep()
-            && self.cloth.pin_until_s.iter().all(|&t| t <= 0.0)
+        self.pipeline.at_rest(&self.params)
     }
 
     /// Particles asleep now.
     pub fn sleeping_particles(&self) -> usize {
-        self.sleep.sleeping
+        self.pipeline.state.sleep.sleeping
     }
 
     /// The current step plan (step size, substeps).
     pub fn plan(&mut self) -> &StepPlan {
-        self.replan();
-        &self.plan
-    }
-
-    fn replan(&mut self) {
-        if self.plan_dirty
-            || self.plan.stretch_c.len() != self.cloth.stretch.len()
-            || self.plan.bend_c.len() != self.cloth.bend.len()
-        {
-            self.plan = step::stable_step(&self.cloth, &self.params);
-            self.plan_dirty = false;
-        }
+        let p = self.params.clone();
+        self.pipeline.replan(&p);
+        &self.pipeline.plan
     }
 
     /// Back to the starting cloth; time and totals restart.
     pub fn reset(&mut self) {
-        self.cloth = self.initial.clone();
-        self.time_s = 0.0;
-        self.totals = Totals::default();
-        self.plan_dirty = true;
-        self.sleep.wake_all();
+        let (weld, config) = (self.pipeline.weld, self.pipeline.guard.config);
+        self.pipeline = Pipeline::new(self.initial.clone(), &self.params);
+        self.pipeline.weld = weld;
+        self.pipeline.guard.config = config;
     }
 
-    /// The frame of a cloth at rest: it stays so until something changes (parameters, maps,
-    /// reset), so only the clock advances.
-    fn rest_frame(&mut self) -> FrameStats {
-        self.time_s += self.params.frame_dt_s as f64;
-        self.totals.frames += 1;
-        FrameStats {
-            dt_s: self.plan.dt_s,
-            particles_in_contact: self.cloth.in_contact.iter().filter(|&&c| c).count(),
-            asleep: self.sleep.sleeping,
-            ..Default::default()
-        }
-    }
-
-    /// One frame without the divergence guard: substeps of forces, Eq. (1), collision, Eq. (5)
-    /// (or the XPBD frame, by `params.integrator`). [`Simulation::step_frame`] (in [`guard`])
-    /// wraps it.
-    fn step_frame_unguarded(&mut self) -> FrameStats {
-        if self.params.integrator == crate::params::Integrator::Xpbd {
-            return self.step_frame_xpbd();
-        }
-        self.replan();
-        let p = &self.params;
-        let mut fs = FrameStats {
-            substeps: self.plan.substeps,
-            dt_s: self.plan.dt_s,
-            ..Default::default()
-        };
-        let sleeping = p.sleep_speed_m_per_s > 0.0;
-        if !self.cloth.pin_until_s.is_empty() && self.cloth.release_pins(self.time_s) > 0 {
-            self.sleep.wake_all();
-        }
-        // sleeping particles keep their contact flag; they are neither moved nor collided
-        let mut skip = Vec::new();
-        if sleeping {
-            self.sleep.begin_frame(&self.cloth);
-            let (c, a) = (&mut self.cloth, &self.sleep.asleep);
-            c.in_contact.iter_mut().zip(a).for_each(|(f, &s)| *f &= s);
-            skip = c.pinned.iter().zip(a).map(|(&p, &s)| p || s).collect();
-        } else {
-            self.cloth.in_contact.iter_mut().for_each(|c| *c = false);
-        }
-        let asleep = sleeping.then_some(&self.sleep.asleep[..]);
-        let mut t = self.time_s;
-        for k in 0..self.plan.substeps {
-            let ease = if p.gravity_ease_s > 0.0 {
-                (t / p.gravity_ease_s as f64).min(1.0) as f32
-            } else {
-                1.0
-            };
-            let t0 = Instant::now();
-            let last = k + 1 == self.plan.substeps;
-            step::advance(&mut self.cloth, p, &self.plan, ease, asleep, last);
-            let t1 = Instant::now();
-            let c = &mut self.cloth;
-            let CollisionStats {
-                contacts,
-                degenerate,
-            } = collide_particles(
-                &self.maps,
-                p.collision,
-                p.friction,
-                p.restitution,
-                p.slide,
-                &c.prev,
-                &mut c.pos,
-                &mut c.vel,
-                if sleeping { &skip } else { &c.pinned },
-                &mut c.in_contact,
-            );
-            let t2 = Instant::now();
-            fs.cloth_ms += (t1 - t0).as_secs_f64() * 1e3;
-            fs.collision_ms += (t2 - t1).as_secs_f64() * 1e3;
-            fs.contacts += contacts;
-            fs.degenerate += degenerate;
-            t += self.plan.dt_s as f64;
-        }
-        if sleeping {
-            let p = &self.params;
-            self.sleep.end_frame(
-                &mut self.cloth,
-                &self.plan.layout,
-                p.sleep_speed_m_per_s,
-                p.frame_dt_s,
-                p.gravity_m_per_s2,
-            );
-            fs.asleep = self.sleep.sleeping;
-        }
-        if let Some(weld) = self.weld {
-            fs.welded = weld(&mut self.cloth, &self.params);
-            if fs.welded > 0 {
-                self.plan_dirty = true;
-                self.sleep.wake_all();
-            }
-        }
-        fs.particles_in_contact = self.cloth.in_contact.iter().filter(|&&c| c).count();
-        self.time_s = t;
-        self.totals.frames += 1;
-        self.totals.steps += fs.substeps as u64;
-        self.totals.collision_ms += fs.collision_ms;
-        self.totals.cloth_ms += fs.cloth_ms;
-        self.totals.contacts += fs.contacts as u64;
-        self.totals.degenerate += fs.degenerate as u64;
-        fs
-    }
-}
-
-impl Simulation {
-    /// One frame with XPBD (`cloth::xpbd`): `xpbd_substeps` substeps, each predict, one
-    /// constraint pass, velocities from positions, then the same collision as the explicit path.
-    fn step_frame_xpbd(&mut self) -> FrameStats {
-        use crate::cloth::xpbd;
-        let p = &self.params;
-        // the divergence guard halves the step by doubling the substeps
-        let n = p
-            .xpbd_substeps
-            .max(1)
-            .saturating_mul(1u32 << self.guard_halvings().min(16))
-            .min(crate::cloth::step::MAX_SUBSTEPS);
-        let h = p.frame_dt_s / n as f32;
-        let mut fs = FrameStats {
-            substeps: n,
-            dt_s: h,
-            ..Default::default()
-        };
-        self.cloth.in_contact.iter_mut().for_each(|c| *c = false);
-        if !self.cloth.pin_until_s.is_empty() {
-            self.cloth.release_pins(self.time_s);
-        }
-        let t0 = Instant::now();
-        let solver = match self.xpbd.take() {
-            Some(s) if s.fits(&self.cloth, p) => s,
-            _ => xpbd::XpbdSolver::new(&self.cloth, p),
-        };
-        let solver = self.xpbd.insert(solver);
-        let mut inv_mass = Vec::new();
-        xpbd::inverse_masses(&self.cloth, &mut inv_mass);
-        fs.cloth_ms += t0.elapsed().as_secs_f64() * 1e3;
-        let mut t = self.time_s;
-        for _ in 0..n {
-            let ease = if p.gravity_ease_s > 0.0 {
-                (t / p.gravity_ease_s as f64).min(1.0) as f32
-            } else {
-                1.0
-            };
-            let (c, ms) = xpbd::substep(&mut self.cloth, solver, &inv_mass, &self.maps, p, h, ease);
-            fs.cloth_ms += ms.cloth_ms;
-            fs.collision_ms += ms.collision_ms;
-            fs.contacts += c.contacts;
-            fs.degenerate += c.degenerate;
-            t += h as f64;
-        }
-        if let Some(weld) = self.weld {
-            fs.welded = weld(&mut self.cloth, &self.params);
-            if fs.welded > 0 {
-                self.plan_dirty = true;
-            }
-        }
-        fs.particles_in_contact = self.cloth.in_contact.iter().filter(|&&c| c).count();
-        self.time_s = t;
-        self.totals.frames += 1;
-        self.totals.steps += fs.substeps as u64;
-        self.totals.collision_ms += fs.collision_ms;
-        self.totals.cloth_ms += fs.cloth_ms;
-        self.totals.contacts += fs.contacts as u64;
-        self.totals.degenerate += fs.degenerate as u64;
-        fs
+    /// Simulates one frame (`frame_dt_s`) through the pipeline's stages under the divergence
+    /// guard ([`guard`]). Never leaves NaN in the cloth.
+    pub fn step_frame(&mut self) -> FrameStats {
+        let maps = self.maps.clone();
+        self.pipeline
+            .step_frame(&self.params, maps.as_ref(), &mut |_| {})
     }
 }
 

@@ -518,12 +518,12 @@ pub fn advance(
     cloth: &mut Cloth,
     p: &SimParams,
     plan: &StepPlan,
+    dt_s: f32,
     gravity_scale: f32,
     asleep: Option<&[bool]>,
     sleeping_forces: bool,
 ) {
     let layout = &plan.layout;
-    let dt_s = plan.dt_s;
     if !layout.matches(cloth) || asleep.is_some_and(|a| a.len() != cloth.len()) {
         reference::accumulate_forces_reference(cloth, p, plan, gravity_scale);
         return reference::integrate_reference(cloth, dt_s);
@@ -628,7 +628,7 @@ mod tests {
                 .expect("pool");
             pool.install(|| {
                 for _ in 0..30 {
-                    advance(&mut c, &p, &plan, 0.7, None, false);
+                    advance(&mut c, &p, &plan, plan.dt_s, 0.7, None, false);
                 }
             });
             c

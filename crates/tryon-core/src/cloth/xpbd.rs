@@ -17,8 +17,8 @@
 //!    `Δλ = (-C - γ ∇C·(x - P')) / ((1 + γ) Σ w |∇C|² + α/h²)`, `γ = α β / h`, where `β` is the
 //!    explicit spring's damping coefficient (`spring_damping_ratio` of critical);
 //! 3. `v = (P - P') / h`;
-//! 4. the same `collide::collide_particles` as the explicit path, continuous between `P'` and
-//!    the solved `P` (or discrete), which moves colliding particles and adjusts their velocity.
+//! 4. (the frame pipeline's collide stage, `sim`) the same collision as every integrator,
+//!    continuous between `P'` and the solved `P` (or discrete).
 //!
 //! The constraints are graph-coloured (no two constraints of one colour share a particle) and
 //! the colours are solved one after another: within a colour every constraint reads and writes
@@ -26,7 +26,6 @@
 //! and the drape does not depend on the thread count.
 
 use super::Cloth;
-use crate::collide::{collide_particles, BodyMaps, CollisionStats};
 use crate::params::SimParams;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -36,8 +35,6 @@ use rayon::prelude::*;
 const MAX_COLOURS: usize = 64;
 /// Constraints per parallel task; smaller colours are solved on the calling thread.
 const PAR_CHUNK: usize = 2048;
-/// Particles per parallel collision task.
-const COLLIDE_CHUNK: usize = 1024;
 /// Shortest constraint length that still has a direction, metres.
 const MIN_LEN_M: f32 = 1e-9;
 
@@ -320,26 +317,28 @@ fn apply(c: &Constraint, d: Vec3, pos: &mut [Vec3], inv_mass: &[f32]) {
     pos[j] += inv_mass[j] * d;
 }
 
-/// Inverse masses (1/kg), zero for pinned particles.
-pub fn inverse_masses(cloth: &Cloth, out: &mut Vec<f32>) {
+/// Inverse masses (1/kg), zero for frozen particles (pinned, or asleep: `frozen[i]`).
+pub fn inverse_masses(cloth: &Cloth, frozen: &[bool], out: &mut Vec<f32>) {
     out.clear();
-    out.extend(cloth.mass.iter().zip(&cloth.pinned).map(|(m, &pin)| {
-        if pin || *m <= 0.0 {
-            0.0
-        } else {
-            1.0 / m
-        }
-    }));
+    out.extend(cloth.mass.iter().zip(frozen).map(
+        |(m, &f)| {
+            if f || *m <= 0.0 {
+                0.0
+            } else {
+                1.0 / m
+            }
+        },
+    ));
 }
 
 /// Step 1: external forces and prediction, `v += h (g·gravity_scale - drag·v)`, `P' = P`,
-/// `P += h v`. Pinned particles keep their position and get zero velocity.
-pub fn predict(cloth: &mut Cloth, p: &SimParams, h_s: f32, gravity_scale: f32) {
+/// `P += h v`. Frozen particles (pinned or asleep) keep their position and get zero velocity.
+pub fn predict(cloth: &mut Cloth, p: &SimParams, h_s: f32, gravity_scale: f32, frozen: &[bool]) {
     let g = Vec3::new(0.0, -p.gravity_m_per_s2 * gravity_scale, 0.0);
     let drag = p.air_drag_per_s;
     for i in 0..cloth.len() {
         cloth.prev[i] = cloth.pos[i];
-        if cloth.pinned[i] {
+        if frozen[i] {
             cloth.vel[i] = Vec3::ZERO;
             continue;
         }
@@ -349,83 +348,16 @@ pub fn predict(cloth: &mut Cloth, p: &SimParams, h_s: f32, gravity_scale: f32) {
     }
 }
 
-/// Step 3: velocities from the solved positions, `v = (P - P') / h` (pinned: zero).
-pub fn update_velocities(cloth: &mut Cloth, h_s: f32) {
+/// Step 3: velocities from the solved positions, `v = (P - P') / h` (frozen: zero).
+pub fn update_velocities(cloth: &mut Cloth, h_s: f32, frozen: &[bool]) {
     let inv_h = 1.0 / h_s;
     for i in 0..cloth.len() {
-        cloth.vel[i] = if cloth.pinned[i] {
+        cloth.vel[i] = if frozen[i] {
             Vec3::ZERO
         } else {
             (cloth.pos[i] - cloth.prev[i]) * inv_h
         };
     }
-}
-
-/// Step 4: `collide::collide_particles` on chunks of particles in parallel (each particle's
-/// detection and response reads only the maps and its own state, so the result is the serial
-/// one).
-pub fn collide(cloth: &mut Cloth, maps: &BodyMaps, p: &SimParams) -> CollisionStats {
-    let c = cloth;
-    c.pos
-        .par_chunks_mut(COLLIDE_CHUNK)
-        .zip(c.vel.par_chunks_mut(COLLIDE_CHUNK))
-        .zip(c.in_contact.par_chunks_mut(COLLIDE_CHUNK))
-        .zip(c.prev.par_chunks(COLLIDE_CHUNK))
-        .zip(c.pinned.par_chunks(COLLIDE_CHUNK))
-        .map(|((((pos, vel), in_contact), prev), pinned)| {
-            collide_particles(
-                maps,
-                p.collision,
-                p.friction,
-                p.restitution,
-                p.slide,
-                prev,
-                pos,
-                vel,
-                pinned,
-                in_contact,
-            )
-        })
-        .reduce(CollisionStats::default, |a, b| CollisionStats {
-            contacts: a.contacts + b.contacts,
-            degenerate: a.degenerate + b.degenerate,
-        })
-}
-
-/// Milliseconds spent in one substep's cloth part and collision part.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct SubstepTimes {
-    /// Prediction, constraint solve and velocity update, milliseconds.
-    pub cloth_ms: f64,
-    /// Collision detection and response, milliseconds.
-    pub collision_ms: f64,
-}
-
-/// One XPBD substep of `h_s` seconds (steps 1-4 of the module docs); `inv_mass` from
-/// [`inverse_masses`]. Returns the collision counters and the time of each part.
-pub fn substep(
-    cloth: &mut Cloth,
-    solver: &mut XpbdSolver,
-    inv_mass: &[f32],
-    maps: &BodyMaps,
-    p: &SimParams,
-    h_s: f32,
-    gravity_scale: f32,
-) -> (CollisionStats, SubstepTimes) {
-    let t0 = std::time::Instant::now();
-    predict(cloth, p, h_s, gravity_scale);
-    solver.solve(&mut cloth.pos, &cloth.prev, inv_mass, h_s, p);
-    update_velocities(cloth, h_s);
-    let t1 = std::time::Instant::now();
-    let stats = collide(cloth, maps, p);
-    let t2 = std::time::Instant::now();
-    (
-        stats,
-        SubstepTimes {
-            cloth_ms: (t1 - t0).as_secs_f64() * 1e3,
-            collision_ms: (t2 - t1).as_secs_f64() * 1e3,
-        },
-    )
 }
 
 #[cfg(test)]
@@ -449,7 +381,7 @@ mod tests {
     fn one_solve(c: &mut Cloth, p: &SimParams, h: f32) {
         let solver = &mut XpbdSolver::new(c, p);
         let mut w = Vec::new();
-        inverse_masses(c, &mut w);
+        inverse_masses(c, &c.pinned, &mut w);
         c.prev.copy_from_slice(&c.pos);
         let mut pos = c.pos.clone();
         solver.solve(&mut pos, &c.prev, &w, h, p);

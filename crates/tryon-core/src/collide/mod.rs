@@ -3,6 +3,7 @@
 pub mod detect;
 mod fast;
 pub mod frame;
+pub mod ground;
 pub mod maps;
 pub mod preview;
 pub mod reference;

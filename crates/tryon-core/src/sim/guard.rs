@@ -29,10 +29,12 @@
 //! (every later frame is a no-op reporting the fault) until the parameters change or
 //! [`Simulation::reset`].
 
-use super::{FrameStats, Simulation};
+use super::{ms_since, BodyCollider, FrameStats, Pipeline, StageCounters};
+use crate::cloth::step::MAX_SUBSTEPS;
 use crate::cloth::Cloth;
 use crate::params::SimParams;
 use serde::Serialize;
+use std::time::Instant;
 
 /// Why a frame was rejected.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -251,21 +253,27 @@ fn check(c: &Cloth, p: &SimParams, cfg: &GuardConfig, before: &Probe) -> Option<
     None
 }
 
-impl Simulation {
-    /// Simulates one frame (`frame_dt_s`) under the divergence guard (module docs): substeps of
-    /// forces, Eq. (1), collision, Eq. (5); on a numerical fault the frame is rolled back and
-    /// redone with the step halved. Never leaves NaN in the cloth.
-    pub fn step_frame(&mut self) -> FrameStats {
+impl Pipeline {
+    /// One frame (`frame_dt_s`) of the stages against `body`, under the divergence guard
+    /// (module docs): the whole [`super::SimState`] is checkpointed, and on a numerical fault
+    /// restored and the frame redone with the step halved. `on_step` sees the cloth after each
+    /// integrate stage (the benchmark records query sets there). Never leaves NaN in the cloth.
+    pub fn step_frame(
+        &mut self,
+        params: &SimParams,
+        body: &dyn BodyCollider,
+        on_step: &mut dyn FnMut(&Cloth),
+    ) -> FrameStats {
         if self.plan_dirty {
             // new parameters (or a reset): the planner starts over, so does the guard
             self.guard.halvings = 0;
             self.guard.clean_frames = 0;
             self.guard.stopped = None;
         }
-        if self.at_rest() {
-            return self.rest_frame();
+        if self.at_rest(params) {
+            return self.rest_frame(params);
         }
-        self.replan();
+        self.replan(params);
         if let Some(fault) = self.guard.stopped {
             return FrameStats {
                 dt_s: self.plan.dt_s,
@@ -276,27 +284,20 @@ impl Simulation {
             };
         }
         if !self.guard.config.enabled {
-            return self.step_frame_unguarded();
+            return self.run_stages(params, body, 0, on_step);
         }
-        let checkpoint = self.cloth.clone();
-        let (time0, totals0) = (self.time_s, self.totals);
-        let before = probe(&self.cloth, &self.params);
+        let t = Instant::now();
+        let checkpoint = self.state.clone();
+        let before = probe(&self.state.cloth, params);
+        let mut guard_ms = ms_since(t);
         let mut recoveries = 0u32;
-        let mut spent_ms = 0.0;
+        let mut rolled_back_ms = 0.0;
         loop {
-            self.replan();
-            let plan0 = (self.plan.substeps, self.plan.dt_s);
             let h = self.guard.halvings;
-            let factor = 1u32 << h;
-            let substeps = plan0.0.saturating_mul(factor);
-            self.plan.substeps = substeps;
-            self.plan.dt_s = plan0.1 / factor as f32;
-            let mut fs = self.step_frame_unguarded();
-            if !self.plan_dirty {
-                self.plan.substeps = plan0.0;
-                self.plan.dt_s = plan0.1;
-            }
-            let fault = check(&self.cloth, &self.params, &self.guard.config, &before);
+            let mut fs = self.run_stages(params, body, h, on_step);
+            let t = Instant::now();
+            let fault = check(&self.state.cloth, params, &self.guard.config, &before);
+            guard_ms += ms_since(t);
             let Some(fault) = fault else {
                 fs.recoveries = recoveries;
                 fs.halvings = h;
@@ -305,10 +306,14 @@ impl Simulation {
                 } else {
                     None
                 };
-                self.totals.collision_ms += spent_ms;
-                self.totals.recoveries += recoveries as u64;
-                self.totals.max_halvings = self.totals.max_halvings.max(h);
-                self.totals.last_fault = self.guard.last_fault;
+                fs.stages.guard_ms = guard_ms;
+                fs.stages.rolled_back_ms = rolled_back_ms;
+                let totals = &mut self.state.totals;
+                totals.stages.guard_ms += guard_ms;
+                totals.stages.rolled_back_ms += rolled_back_ms;
+                totals.recoveries += recoveries as u64;
+                totals.max_halvings = totals.max_halvings.max(h);
+                totals.last_fault = self.guard.last_fault;
                 if recoveries == 0 && h > 0 {
                     self.guard.clean_frames += 1;
                     if self.guard.clean_frames >= self.guard.config.relax_after_frames {
@@ -318,25 +323,34 @@ impl Simulation {
                 }
                 return fs;
             };
-            // roll back
-            spent_ms += fs.collision_ms + fs.cloth_ms;
-            self.cloth = checkpoint.clone();
-            self.time_s = time0;
-            self.totals = totals0;
+            // roll back everything the frame changed
+            rolled_back_ms += fs.stages.accepted_ms();
+            let t = Instant::now();
+            self.state = checkpoint.clone();
+            guard_ms += ms_since(t);
+            let time0 = self.state.time_s;
             self.guard.last_fault = Some(fault);
             self.guard.last_fault_time_s = time0;
             self.guard.clean_frames = 0;
-            if h >= self.guard.config.max_halvings || substeps >= crate::cloth::step::MAX_SUBSTEPS {
+            if h >= self.guard.config.max_halvings || fs.substeps >= MAX_SUBSTEPS {
                 self.guard.stopped = Some(fault);
-                self.totals.recoveries += recoveries as u64;
-                self.totals.last_fault = Some(fault);
-                self.totals.stopped = true;
+                let totals = &mut self.state.totals;
+                totals.recoveries += recoveries as u64;
+                totals.last_fault = Some(fault);
+                totals.stopped = true;
+                totals.stages.rolled_back_ms += rolled_back_ms;
+                totals.stages.guard_ms += guard_ms;
                 return FrameStats {
                     dt_s: self.plan.dt_s,
                     halvings: h,
                     recoveries,
                     fault: Some(fault),
                     stopped: true,
+                    stages: StageCounters {
+                        rolled_back_ms,
+                        guard_ms,
+                        ..Default::default()
+                    },
                     ..Default::default()
                 };
             }
@@ -391,6 +405,7 @@ mod tests {
     use crate::bake::bake_cpu;
     use crate::body::shapes::uv_sphere;
     use crate::cloth::sheet::sheet_cloth;
+    use crate::sim::Simulation;
     use glam::Vec3;
 
     fn scene(particles: usize) -> (Simulation, SimParams) {
@@ -466,10 +481,9 @@ mod tests {
         }
         assert!(!sim.cloth.has_nan());
         let stopped = sim.guard_stopped().expect("must stop");
-        assert!(matches!(
-            stopped,
-            Fault::NonFinite | Fault::EnergyGrowth { .. } | Fault::Overstretch { .. }
-        ));
+        // a million times lighter cloth overflows to infinity within the first attempted frame
+        assert_eq!(stopped, Fault::NonFinite, "{stopped:?}");
+        assert_eq!(sim.totals.last_fault, Some(stopped));
         let before = sim.cloth.pos.clone();
         let fs = sim.step_frame();
         assert!(fs.stopped && fs.substeps == 0);
@@ -492,5 +506,38 @@ mod tests {
         }
         assert_eq!(sim.totals.recoveries, 0);
         assert!(sim.stability_message().is_none());
+    }
+
+    #[test]
+    fn a_rollback_restores_the_sleep_state_too() {
+        let (mut sim, _) = scene(400);
+        let mut frames = 0;
+        while sim.sleeping_particles() == 0 && frames < 600 {
+            sim.step_frame();
+            frames += 1;
+        }
+        let asleep = sim.sleeping_particles();
+        assert!(asleep > 0, "nothing fell asleep in {frames} frames");
+        assert!(
+            asleep < sim.cloth.len(),
+            "everything asleep: nothing to diverge"
+        );
+        // sabotage the awake particles so the next frame diverges; the sleepers stay asleep
+        let before = sim.state.clone();
+        sim.guard_config_mut().max_halvings = 0;
+        sim.cloth.mass.iter_mut().for_each(|m| *m /= 1e6);
+        for (i, v) in sim.cloth.vel.iter_mut().enumerate() {
+            *v = Vec3::new(0.0, if i % 2 == 0 { 0.01 } else { -0.01 }, 0.0);
+        }
+        let checkpoint = sim.state.clone();
+        let fs = sim.step_frame();
+        assert!(fs.stopped, "the sabotaged frame must fail: {fs:?}");
+        assert_eq!(sim.state.sleep.asleep, checkpoint.sleep.asleep);
+        assert_eq!(sim.state.sleep.sleeping, checkpoint.sleep.sleeping);
+        assert_eq!(sim.cloth.pos, checkpoint.cloth.pos);
+        assert_eq!(sim.time_s, checkpoint.time_s);
+        assert_eq!(sim.totals.frames, before.totals.frames);
+        assert!(fs.stages.rolled_back_ms > 0.0);
+        assert_eq!(sim.totals.collision_ms, before.totals.collision_ms);
     }
 }

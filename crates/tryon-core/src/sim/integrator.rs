@@ -1,0 +1,152 @@
+//! The integrate stage's strategies: one trait, one implementation per time integrator, so the
+//! frame pipeline (collide, weld, sleep, guard) is written once for all of them.
+
+use crate::cloth::step::{self, StepPlan, MAX_SUBSTEPS};
+use crate::cloth::{xpbd, Cloth};
+use crate::params::{Integrator as IntegratorKind, SimParams};
+
+/// What the integrate stage may read and change in one step.
+pub struct StepInput<'a> {
+    /// The cloth: the step saves P' in `prev`, then moves `pos` and `vel` of the free particles.
+    pub cloth: &'a mut Cloth,
+    /// Parameters of the frame.
+    pub params: &'a SimParams,
+    /// The step planner's facts about the cloth (explicit bound, damping, spring layout).
+    pub plan: &'a StepPlan,
+    /// This step's length, seconds.
+    pub h_s: f32,
+    /// Gravity ease-in factor, 0..1.
+    pub gravity_scale: f32,
+    /// Sleeping particles (not moved, `P' = P`), when sleeping is on.
+    pub asleep: Option<&'a [bool]>,
+    /// The frame's last step: leave the net force of every particle, sleeping ones too, in
+    /// `cloth.force` (the sleep stage's wake test reads it).
+    pub last: bool,
+}
+
+/// A time integrator behind the frame pipeline: it moves the cloth from P' to P for one step;
+/// collision, welding, sleeping and the guard are the pipeline's stages, the same for all.
+pub trait Integrator: Send {
+    /// Which integrator this is.
+    fn kind(&self) -> IntegratorKind;
+
+    /// Steps this frame takes and their length in seconds, with the guard's `halvings`
+    /// (each doubles the steps) applied.
+    fn schedule(&self, p: &SimParams, plan: &StepPlan, halvings: u32) -> (u32, f32);
+
+    /// Called once a frame before the steps (caches that depend on the pinned/sleeping sets or
+    /// the topology are refreshed here).
+    fn begin_frame(&mut self, _cloth: &Cloth, _p: &SimParams, _asleep: Option<&[bool]>) {}
+
+    /// One step of `input.h_s` seconds: saves P', moves the free particles to P, sets their
+    /// velocities. Returns the solver iterations it ran (1 for a direct step).
+    fn step(&mut self, input: StepInput<'_>) -> u32;
+
+    /// True when the last step left every particle's net force in `cloth.force`; otherwise the
+    /// sleep stage gathers it itself.
+    fn gathers_forces(&self) -> bool {
+        false
+    }
+}
+
+/// The strategy for `kind`.
+pub fn make(kind: IntegratorKind) -> Box<dyn Integrator> {
+    match kind {
+        IntegratorKind::ExplicitEuler => Box::new(ExplicitEuler),
+        IntegratorKind::Xpbd => Box::new(Xpbd::default()),
+    }
+}
+
+/// `steps × 2^halvings`, capped at [`MAX_SUBSTEPS`].
+fn halved(steps: u32, halvings: u32) -> u32 {
+    steps
+        .max(1)
+        .saturating_mul(1u32 << halvings.min(16))
+        .min(MAX_SUBSTEPS)
+}
+
+/// The paper's integrator: symplectic Euler, Eq. (1), at the step of the explicit stability
+/// bound (`cloth::step`).
+pub struct ExplicitEuler;
+
+impl Integrator for ExplicitEuler {
+    fn kind(&self) -> IntegratorKind {
+        IntegratorKind::ExplicitEuler
+    }
+
+    fn schedule(&self, p: &SimParams, plan: &StepPlan, halvings: u32) -> (u32, f32) {
+        let n = halved(plan.substeps, halvings);
+        let factor = 1u64 << halvings.min(16);
+        if n as u64 == plan.substeps as u64 * factor {
+            (n, plan.dt_s / factor as f32)
+        } else {
+            // capped at MAX_SUBSTEPS: the steps still cover the frame
+            (n, p.frame_dt_s / n as f32)
+        }
+    }
+
+    fn step(&mut self, s: StepInput<'_>) -> u32 {
+        step::advance(
+            s.cloth,
+            s.params,
+            s.plan,
+            s.h_s,
+            s.gravity_scale,
+            s.asleep,
+            s.last,
+        );
+        1
+    }
+
+    fn gathers_forces(&self) -> bool {
+        true
+    }
+}
+
+/// XPBD with small steps (Macklin et al. 2019) on constraints made from the same springs
+/// (`cloth::xpbd`): `xpbd_substeps` steps a frame, one constraint iteration each.
+#[derive(Default)]
+pub struct Xpbd {
+    solver: Option<xpbd::XpbdSolver>,
+    /// Inverse masses, zero for pinned and sleeping particles (refreshed each frame).
+    inv_mass: Vec<f32>,
+    /// Pinned or sleeping: neither predicted nor solved.
+    frozen: Vec<bool>,
+}
+
+impl Integrator for Xpbd {
+    fn kind(&self) -> IntegratorKind {
+        IntegratorKind::Xpbd
+    }
+
+    fn schedule(&self, p: &SimParams, _plan: &StepPlan, halvings: u32) -> (u32, f32) {
+        let n = halved(p.xpbd_substeps, halvings);
+        (n, p.frame_dt_s / n as f32)
+    }
+
+    fn begin_frame(&mut self, cloth: &Cloth, p: &SimParams, asleep: Option<&[bool]>) {
+        let solver = match self.solver.take() {
+            Some(s) if s.fits(cloth, p) => s,
+            _ => xpbd::XpbdSolver::new(cloth, p),
+        };
+        self.solver = Some(solver);
+        self.frozen.clear();
+        self.frozen
+            .extend((0..cloth.len()).map(|i| cloth.pinned[i] || asleep.is_some_and(|a| a[i])));
+        xpbd::inverse_masses(cloth, &self.frozen, &mut self.inv_mass);
+    }
+
+    fn step(&mut self, s: StepInput<'_>) -> u32 {
+        if self.frozen.len() != s.cloth.len() {
+            self.begin_frame(s.cloth, s.params, s.asleep);
+        }
+        let Some(solver) = self.solver.as_mut() else {
+            return 0;
+        };
+        let c = s.cloth;
+        xpbd::predict(c, s.params, s.h_s, s.gravity_scale, &self.frozen);
+        solver.solve(&mut c.pos, &c.prev, &self.inv_mass, s.h_s, s.params);
+        xpbd::update_velocities(c, s.h_s, &self.frozen);
+        1
+    }
+}
