@@ -29,6 +29,8 @@ fn free_fall_matches_the_analytic_xpbd_result() {
         air_drag_per_s: 0.0,
         gravity_ease_s: 0.0,
         map_size: 64,
+        // falling freely below the body: no floor under it
+        ground: false,
         ..xpbd(10)
     };
     let maps = bake_cpu(&body, p.epsilon_m, p.map_size).expect("bake");

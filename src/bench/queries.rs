@@ -424,7 +424,12 @@ mod tests {
     #[test]
     fn driver_reproduces_simulation_step_frame_bit_for_bit() {
         let body = uv_sphere(Vec3::new(0.0, 0.5, 0.0), 0.2, 24, 48);
-        let params = SimParams::default();
+        // the bench's drapes run without sleeping and the ground plane
+        let params = SimParams {
+            sleep_speed_m_per_s: 0.0,
+            ground: false,
+            ..SimParams::default()
+        };
         let cloth = crate::cloth::sheet::sheet_cloth(&body.aabb(), 100, &params);
         let maps = bake_cpu(&body, params.epsilon_m, 128).expect("bake");
         let scene = BenchScene {
