@@ -79,32 +79,9 @@ pub struct StressReport {
 /// Total mechanical energy, joules: kinetic + gravitational (y above 0) + elastic (active
 /// stretch and bend springs, seam springs with their force clamp).
 pub fn energy(c: &Cloth, p: &SimParams) -> f64 {
-    let mut e = c.kinetic_energy();
+    let mut e = c.kinetic_energy() + c.elastic_energy(p);
     for (q, m) in c.pos.iter().zip(&c.mass) {
         e += (*m as f64) * p.gravity_m_per_s2 as f64 * q.y as f64;
-    }
-    for s in &c.stretch {
-        let l = c.pos[s.i as usize].distance(c.pos[s.j as usize]);
-        if l > s.rest_m {
-            e += 0.5 * p.stretch_stiffness_n_per_m as f64 * ((l - s.rest_m) as f64).powi(2);
-        }
-    }
-    for s in &c.bend {
-        let l = c.pos[s.i as usize].distance(c.pos[s.j as usize]);
-        if l < s.rest_m {
-            e += 0.5 * p.bend_stiffness_n_per_m as f64 * ((l - s.rest_m) as f64).powi(2);
-        }
-    }
-    let (k, fmax) = (p.seam_stiffness_n_per_m as f64, p.seam_max_force_n as f64);
-    if k > 0.0 {
-        for &[a, b] in &c.seams {
-            let d = c.pos[a as usize].distance(c.pos[b as usize]) as f64;
-            e += if k * d <= fmax {
-                0.5 * k * d * d
-            } else {
-                fmax * d - 0.5 * fmax * fmax / k
-            };
-        }
     }
     e
 }

@@ -103,27 +103,12 @@ pub fn garment_mesh(positions: &[Vec3], triangles: &[[u32; 3]]) -> anyhow::Resul
     if let Some(bad) = triangles.iter().flatten().find(|&&i| i as usize >= n) {
         anyhow::bail!("triangle index {bad} out of range ({n} particles)");
     }
-    let normals = vertex_normals(positions, triangles);
+    let normals = crate::mesh::vertex_normals(positions, triangles);
     Ok(TriMesh {
         positions: positions.to_vec(),
         normals,
         triangles: triangles.to_vec(),
     })
-}
-
-/// Area-weighted normals per vertex, no welding (seams stay separate until they weld).
-fn vertex_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
-    let mut acc = vec![Vec3::ZERO; positions.len()];
-    for t in triangles {
-        let [a, b, c] = t.map(|i| positions[i as usize]);
-        let n = (b - a).cross(c - a);
-        if n.is_finite() {
-            for &i in t {
-                acc[i as usize] += n;
-            }
-        }
-    }
-    acc.into_iter().map(|n| n.normalize_or(Vec3::Y)).collect()
 }
 
 /// Writes the garment to `path` (`.glb` or `.obj` by extension). `uvs` are used when there is

@@ -15,6 +15,7 @@ pub use layout::ForceLayout;
 pub use springs::{build_springs, Spring};
 pub use step::{stable_step, StepPlan};
 
+use crate::params::SimParams;
 use glam::Vec3;
 
 /// Lightest particle mass as a fraction of the median particle mass (see `Cloth::from_mesh`).
@@ -161,14 +162,45 @@ impl Cloth {
 
     /// Smooth vertex normals of the current shape (for rendering and export).
     pub fn normals(&self) -> Vec<Vec3> {
-        let mut acc = vec![Vec3::ZERO; self.pos.len()];
-        for t in &self.triangles {
-            let [a, b, c] = t.map(|i| self.pos[i as usize]);
-            let n = (b - a).cross(c - a);
-            for &i in t {
-                acc[i as usize] += n;
+        crate::mesh::vertex_normals(&self.pos, &self.triangles)
+    }
+
+    /// Visits every spring that stores energy now with its two particles and its energy,
+    /// joules: stretch springs in tension, bend springs in compression (the paper's one-sided
+    /// springs), seam springs (zero rest length, force clamped at `seam_max_force_n`).
+    pub fn for_each_spring_energy(&self, p: &SimParams, mut f: impl FnMut(u32, u32, f64)) {
+        let ks = p.stretch_stiffness_n_per_m as f64;
+        for s in &self.stretch {
+            let l = self.pos[s.i as usize].distance(self.pos[s.j as usize]);
+            if l > s.rest_m {
+                f(s.i, s.j, 0.5 * ks * ((l - s.rest_m) as f64).powi(2));
             }
         }
-        acc.into_iter().map(|n| n.normalize_or(Vec3::Y)).collect()
+        let kb = p.bend_stiffness_n_per_m as f64;
+        for s in &self.bend {
+            let l = self.pos[s.i as usize].distance(self.pos[s.j as usize]);
+            if l < s.rest_m {
+                f(s.i, s.j, 0.5 * kb * ((l - s.rest_m) as f64).powi(2));
+            }
+        }
+        let (k, fmax) = (p.seam_stiffness_n_per_m as f64, p.seam_max_force_n as f64);
+        if k > 0.0 {
+            for &[a, b] in &self.seams {
+                let d = self.pos[a as usize].distance(self.pos[b as usize]) as f64;
+                let e = if k * d <= fmax {
+                    0.5 * k * d * d
+                } else {
+                    fmax * d - 0.5 * fmax * fmax / k
+                };
+                f(a, b, e);
+            }
+        }
+    }
+
+    /// Elastic energy of all springs, joules ([`Cloth::for_each_spring_energy`]).
+    pub fn elastic_energy(&self, p: &SimParams) -> f64 {
+        let mut e = 0.0;
+        self.for_each_spring_energy(p, |_, _, x| e += x);
+        e
     }
 }

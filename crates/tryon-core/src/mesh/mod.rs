@@ -121,17 +121,14 @@ impl TriMesh {
     /// Recomputes area-weighted vertex normals, welding vertices by position first.
     pub fn compute_normals(&mut self) {
         let weld = self.weld_map();
-        let mut acc = vec![Vec3::ZERO; self.positions.len()];
-        for t in &self.triangles {
-            let [a, b, c] = t.map(|i| self.positions[i as usize]);
-            // cross product length = 2 * area: area weighting for free
-            let n = (b - a).cross(c - a);
-            for &i in t {
-                acc[weld[i as usize] as usize] += n;
-            }
-        }
+        let welded: Vec<[u32; 3]> = self
+            .triangles
+            .iter()
+            .map(|t| t.map(|i| weld[i as usize] as u32))
+            .collect();
+        let acc = vertex_normals(&self.positions, &welded);
         self.normals = (0..self.positions.len())
-            .map(|i| acc[weld[i] as usize].normalize_or(Vec3::Y))
+            .map(|i| acc[weld[i] as usize])
             .collect();
     }
 
@@ -164,3 +161,25 @@ impl TriMesh {
 pub mod gltf_write;
 pub mod import;
 pub mod topology;
+
+/// Area-weighted vertex normals of `triangles` over `positions` (the cross product's length is
+/// twice the area, so summing it weights by area), without welding: cloth seams stay separate
+/// particles until they weld. Triangles with an index out of range or a non-finite normal are
+/// skipped; a vertex without a usable triangle gets +Y. The one normal rule of the renderer,
+/// the export, the cloth and the body meshes.
+pub fn vertex_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
+    let mut acc = vec![Vec3::ZERO; positions.len()];
+    for t in triangles {
+        if t.iter().any(|&i| i as usize >= positions.len()) {
+            continue;
+        }
+        let [a, b, c] = t.map(|i| positions[i as usize]);
+        let n = (b - a).cross(c - a);
+        if n.is_finite() {
+            for &i in t {
+                acc[i as usize] += n;
+            }
+        }
+    }
+    acc.into_iter().map(|n| n.normalize_or(Vec3::Y)).collect()
+}

@@ -158,50 +158,25 @@ fn probe(c: &Cloth, p: &SimParams) -> Probe {
         max_speed = max_speed.max(s2);
         mass_kg += *m as f64;
     }
+    let touched = |i: u32| c.in_contact.get(i as usize).copied().unwrap_or(false);
     let mut elastic_j = 0.0;
     let mut contact_elastic_j = 0.0;
-    let touched = |i: u32| c.in_contact.get(i as usize).copied().unwrap_or(false);
+    c.for_each_spring_energy(p, |i, j, e| {
+        elastic_j += e;
+        if touched(i) || touched(j) {
+            contact_elastic_j += e;
+        }
+    });
     let mut max_free_strain = 0.0f32;
     let mut min_rest_m = f32::INFINITY;
-    let ks = p.stretch_stiffness_n_per_m as f64;
     for s in &c.stretch {
-        let l = c.pos[s.i as usize].distance(c.pos[s.j as usize]);
-        if l > s.rest_m {
-            let e = 0.5 * ks * ((l - s.rest_m) as f64).powi(2);
-            elastic_j += e;
-            if touched(s.i) || touched(s.j) {
-                contact_elastic_j += e;
-            }
-        }
         if s.rest_m > 0.0 {
             min_rest_m = min_rest_m.min(s.rest_m);
             if free(s.i as usize) && free(s.j as usize) {
+                let l = c.pos[s.i as usize].distance(c.pos[s.j as usize]);
                 max_free_strain = max_free_strain.max(l / s.rest_m);
             }
         }
-    }
-    let kb = p.bend_stiffness_n_per_m as f64;
-    for s in &c.bend {
-        let l = c.pos[s.i as usize].distance(c.pos[s.j as usize]);
-        if l < s.rest_m {
-            let e = 0.5 * kb * ((l - s.rest_m) as f64).powi(2);
-            elastic_j += e;
-            if touched(s.i) || touched(s.j) {
-                contact_elastic_j += e;
-            }
-        }
-    }
-    // seam springs: zero rest length, force clamped at seam_max_force_n
-    let (k, fmax) = (p.seam_stiffness_n_per_m as f64, p.seam_max_force_n as f64);
-    for &[a, b] in &c.seams {
-        let d = c.pos[a as usize].distance(c.pos[b as usize]) as f64;
-        elastic_j += if k <= 0.0 {
-            0.0
-        } else if k * d <= fmax {
-            0.5 * k * d * d
-        } else {
-            fmax * d - 0.5 * fmax * fmax / k
-        };
     }
     Probe {
         kinetic_j,

@@ -865,24 +865,8 @@ fn grid_lines(gpu: &Gpu, y: f32, center: Vec3) -> GpuLines {
     }
 }
 
-/// Area-weighted vertex normals of a triangle soup over `positions` (no welding: cloth seams
-/// are separate particles until they weld).
-pub fn vertex_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
-    let mut acc = vec![Vec3::ZERO; positions.len()];
-    for t in triangles {
-        if t.iter().any(|&i| i as usize >= positions.len()) {
-            continue;
-        }
-        let [a, b, c] = t.map(|i| positions[i as usize]);
-        let n = (b - a).cross(c - a);
-        if n.is_finite() {
-            for &i in t {
-                acc[i as usize] += n;
-            }
-        }
-    }
-    acc.into_iter().map(|n| n.normalize_or(Vec3::Y)).collect()
-}
+/// The core's area-weighted vertex normals (one rule for renderer, export and cloth).
+pub use crate::mesh::vertex_normals;
 
 /// Each undirected edge of `triangles` once, sorted.
 fn unique_edges(triangles: &[[u32; 3]]) -> Vec<(u32, u32)> {
