@@ -145,3 +145,173 @@ pub fn build_cloth(
     cloth.reorder_spatially();
     Ok((cloth, weld))
 }
+
+/// Version written into [`SceneFile::version`]; files of a newer version are refused.
+pub const SCENE_FILE_VERSION: u32 = 1;
+
+/// A camera as a scene file stores it (the viewer's orbit camera, without its GPU types).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SceneCamera {
+    /// Angle around +Y, radians; 0 looks at the body's front.
+    pub yaw_rad: f32,
+    /// Elevation, radians.
+    pub pitch_rad: f32,
+    /// Distance from the target, metres.
+    pub distance_m: f32,
+    /// Point looked at, metres.
+    pub target_m: [f32; 3],
+}
+
+/// A saved scene: which avatar and garment, every parameter, the camera and the pinned
+/// particles. The viewer saves and opens it; `tryon drape --scene FILE` reads it.
+///
+/// Relative paths are resolved against the folder of the scene file.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// File format version ([`SCENE_FILE_VERSION`]).
+    pub version: u32,
+    /// Avatar file; None: the bundled mannequin.
+    #[serde(default)]
+    pub avatar: Option<PathBuf>,
+    /// Garment: a pattern path or `sheet:N`.
+    pub garment: String,
+    /// Every simulation parameter (missing ones take their defaults).
+    #[serde(default)]
+    pub params: SimParams,
+    /// The viewer's camera (the headless commands ignore it).
+    #[serde(default)]
+    pub camera: Option<SceneCamera>,
+    /// Pinned particles: indices into the garment's particles as built with `params`.
+    #[serde(default)]
+    pub pins: Vec<usize>,
+}
+
+impl SceneFile {
+    /// Reads and checks a scene file; errors name the file and the problem.
+    pub fn load(path: &Path) -> anyhow::Result<SceneFile> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| anyhow::anyhow!("cannot read scene file {}: {e}", path.display()))?;
+        let mut s: SceneFile = serde_json::from_str(&text)
+            .map_err(|e| anyhow::anyhow!("scene file {}: {e}", path.display()))?;
+        if s.version == 0 || s.version > SCENE_FILE_VERSION {
+            anyhow::bail!(
+                "scene file {}: version {} is not supported (this build reads 1..={SCENE_FILE_VERSION})",
+                path.display(),
+                s.version
+            );
+        }
+        s.params
+            .validate()
+            .map_err(|e| anyhow::anyhow!("scene file {}: {e}", path.display()))?;
+        s.garment_spec()
+            .map_err(|e| anyhow::anyhow!("scene file {}: garment {e}", path.display()))?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        let resolve = |p: &Path| {
+            if p.is_relative() {
+                base.join(p)
+            } else {
+                p.to_path_buf()
+            }
+        };
+        s.avatar = s.avatar.as_deref().map(resolve);
+        if let Ok(GarmentSpec::Pattern(p)) = s.garment_spec() {
+            s.garment = resolve(&p).display().to_string();
+        }
+        Ok(s)
+    }
+
+    /// Writes the scene as pretty JSON.
+    pub fn save(&self, path: &Path) -> anyhow::Result<()> {
+        let text = serde_json::to_string_pretty(self)?;
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| anyhow::anyhow!("cannot create the folder {}: {e}", dir.display()))?;
+        }
+        std::fs::write(path, text + "\n")
+            .map_err(|e| anyhow::anyhow!("cannot write scene file {}: {e}", path.display()))
+    }
+
+    /// The garment as a [`GarmentSpec`].
+    pub fn garment_spec(&self) -> Result<GarmentSpec, String> {
+        self.garment.parse()
+    }
+
+    /// The avatar file to load (the bundled mannequin when none is named).
+    pub fn avatar_path(&self) -> PathBuf {
+        self.avatar.clone().unwrap_or_else(default_avatar_path)
+    }
+
+    /// Pins the scene's particles in `cloth`; an index past the garment's particles is an
+    /// error (the garment or its spacing changed since the scene was saved).
+    pub fn apply_pins(&self, cloth: &mut Cloth) -> anyhow::Result<()> {
+        if let Some(&bad) = self.pins.iter().find(|&&i| i >= cloth.len()) {
+            anyhow::bail!(
+                "pinned particle {bad} does not exist: the garment has {} particles",
+                cloth.len()
+            );
+        }
+        for &i in &self.pins {
+            cloth.pinned[i] = true;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scene_file_round_trips_and_resolves_relative_paths() {
+        let dir = std::env::temp_dir().join(format!("tryon-scene-{}", std::process::id()));
+        let s = SceneFile {
+            version: SCENE_FILE_VERSION,
+            avatar: Some(PathBuf::from("body.glb")),
+            garment: "sheet:400".into(),
+            params: SimParams {
+                map_size: 256,
+                ..SimParams::default()
+            },
+            camera: Some(SceneCamera {
+                yaw_rad: 0.5,
+                pitch_rad: 0.1,
+                distance_m: 3.0,
+                target_m: [0.0, 1.0, 0.0],
+            }),
+            pins: vec![3, 7],
+        };
+        let path = dir.join("a.tryon.json");
+        s.save(&path).expect("save");
+        let back = SceneFile::load(&path).expect("load");
+        assert_eq!(back.avatar, Some(dir.join("body.glb")));
+        assert_eq!(back.params, s.params);
+        assert_eq!(back.pins, s.pins);
+        assert_eq!(back.camera, s.camera);
+        std::fs::write(&path, r#"{"version": 9, "garment": "sheet"}"#).expect("write");
+        let e = SceneFile::load(&path).expect_err("newer version");
+        assert!(format!("{e}").contains("version 9"), "{e}");
+        std::fs::write(&path, r#"{"version": 1, "garment": "sheet:x"}"#).expect("write");
+        let e = SceneFile::load(&path).expect_err("bad garment");
+        assert!(format!("{e}").contains("a.tryon.json"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn pins_past_the_garment_are_refused() {
+        let body = crate::body::shapes::uv_sphere(glam::Vec3::ZERO, 0.3, 8, 16);
+        let mut cloth = crate::cloth::sheet::sheet_cloth(&body.aabb(), 16, &SimParams::default());
+        let s = SceneFile {
+            version: 1,
+            avatar: None,
+            garment: "sheet:16".into(),
+            params: SimParams::default(),
+            camera: None,
+            pins: vec![2, 16],
+        };
+        assert!(s.apply_pins(&mut cloth).is_err());
+        let ok = SceneFile { pins: vec![2], ..s };
+        ok.apply_pins(&mut cloth).expect("pin");
+        assert!(cloth.pinned[2] && !cloth.pinned[3]);
+    }
+}

@@ -153,6 +153,12 @@ impl Simulation {
             && self.cloth.pin_until_s.iter().all(|&t| t <= 0.0)
     }
 
+    /// Wakes every sleeping particle: the caller moved or pinned particles by hand (the
+    /// viewer's grab and pins), which the sleep test cannot see.
+    pub fn wake(&mut self) {
+        self.sleep.wake_all();
+    }
+
     /// Particles asleep now.
     pub fn sleeping_particles(&self) -> usize {
         self.sleep.sleeping

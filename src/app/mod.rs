@@ -12,6 +12,7 @@
 
 pub mod model;
 pub mod picture;
+pub mod script;
 pub mod timing;
 pub mod ui;
 pub mod worker;
@@ -45,6 +46,8 @@ pub struct AppOptions {
     /// Take one screenshot (as the button does) this long after start; also read from
     /// `TRYON_SCREENSHOT_AFTER_S`.
     pub screenshot_after: Option<Duration>,
+    /// Run this script of UI actions ([`script`]); also read from `TRYON_SCRIPT`.
+    pub script: Option<PathBuf>,
 }
 
 /// What the simulation thread sends the event loop.
@@ -106,8 +109,17 @@ pub fn run(opts: AppOptions) -> anyhow::Result<()> {
     let shot_after = opts
         .screenshot_after
         .or_else(|| env_seconds("TRYON_SCREENSHOT_AFTER_S"));
+    let script = match opts
+        .script
+        .clone()
+        .or_else(|| std::env::var_os("TRYON_SCRIPT").map(PathBuf::from))
+    {
+        Some(p) => Some(script::Script::load(&p)?),
+        None => None,
+    };
     let proxy = event_loop.create_proxy();
     let mut app = App {
+        script,
         opts,
         exit_at: exit_after.map(|d| Instant::now() + d),
         screenshot_at: shot_after.map(|d| Instant::now() + d),
@@ -131,6 +143,8 @@ pub fn run(opts: AppOptions) -> anyhow::Result<()> {
 }
 
 struct App {
+    /// The script to hand to the window once it exists.
+    script: Option<script::Script>,
     opts: AppOptions,
     exit_at: Option<Instant>,
     screenshot_at: Option<Instant>,
@@ -348,6 +362,30 @@ struct WindowState {
     /// `TRYON_SPIN_DEG_PER_S`: the camera turns by itself at this rate (benchmarks: every
     /// redraw re-renders the scene, as while the user orbits).
     spin_deg_per_s: Option<f32>,
+    /// Scripted input ([`script`]), while it runs.
+    script: Option<script::Script>,
+    /// The script asked to close the viewer.
+    quit: bool,
+}
+
+/// What the first phases of a redraw measured, for the timing record.
+struct FrameStart {
+    now: Instant,
+    interval: Option<Duration>,
+    cpu_ms: [f64; 4],
+    wait_ms: [f64; 4],
+    poll_ms: f64,
+    ui_ms: f64,
+    t_render: Instant,
+    scene_passes: u32,
+    draping: bool,
+}
+
+/// A screenshot to take at the end of this redraw: to this file (None: named after the time)
+/// and of the whole window or the 3D view only.
+struct ShotRequest {
+    path: Option<PathBuf>,
+    window: bool,
 }
 
 impl WindowState {
@@ -439,8 +477,11 @@ impl WindowState {
         let saved = settings.clone();
         let mut ui = ui::UiState::default();
         ui.lanes_direct = lane_formats.direct;
-        let wake: Box<dyn Fn() + Send> = Box::new(move || {
-            let _ = proxy.send_event(UserEvent::Snapshot);
+        let proxy = std::sync::Mutex::new(proxy);
+        let wake: model::Wake = Arc::new(move || {
+            if let Ok(p) = proxy.lock() {
+                let _ = p.send_event(UserEvent::Snapshot);
+            }
         });
         let model = Model::new(
             &gpu,
@@ -472,6 +513,8 @@ impl WindowState {
                 .ok()
                 .and_then(|s| s.parse::<f32>().ok())
                 .filter(|v| v.is_finite() && *v != 0.0),
+            script: None,
+            quit: false,
         })
     }
 
@@ -484,15 +527,75 @@ impl WindowState {
         self.surface.configure(&self.gpu.device, &self.config);
     }
 
-    /// Takes the newest snapshot, draws the UI and the simulations' images, presents; saves a
-    /// screenshot when one was asked for.
+    /// One redraw, in named phases: **input** (the simulation's newest snapshot, finished
+    /// background jobs, window and script events) → **commands** (the panels, which only read the
+    /// model, say what to change) → **apply** (the model changes) → **upload** (lanes sized to
+    /// their rects, avatar and cloth to the GPU, camera framed) → **draw** (the lanes' scene
+    /// passes where something changed, then the panels) → **present** (and a screenshot when one
+    /// was asked for).
     fn redraw(&mut self) -> anyhow::Result<()> {
         let now = Instant::now();
         let (interval, cpu_ms, wait_ms) = self.timing.start(now);
-        if let (Some(rate), Some(d)) = (self.spin_deg_per_s, interval) {
-            self.model
-                .camera
-                .orbit(-rate.to_radians() * d.as_secs_f32() / 0.008, 0.0);
+        let t_poll = Instant::now();
+        let (raw, actions, draping) = self.input(now, interval);
+        let poll_ms = t_poll.elapsed().as_secs_f64() * 1e3;
+        let (out, cmds) = self.commands(raw, actions.focus.clone());
+        self.apply(cmds, &actions);
+        let ui_ms = t_poll.elapsed().as_secs_f64() * 1e3 - poll_ms;
+        let t_render = Instant::now();
+        let ppp = out.pixels_per_point;
+        self.upload(ppp)?;
+        let mut encoder = self
+            .gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("frame encoder"),
+            });
+        let scene_passes = self.draw_scenes(&mut encoder);
+        let shot = self
+            .model
+            .screenshot
+            .take()
+            .map(|path| ShotRequest {
+                path,
+                window: self.model.settings.screenshot_panels,
+            })
+            .or(actions.window_shot.map(|p| ShotRequest {
+                path: Some(p),
+                window: true,
+            }));
+        self.draw_panels_and_present(
+            out,
+            encoder,
+            shot,
+            FrameStart {
+                now,
+                interval,
+                cpu_ms,
+                wait_ms,
+                poll_ms,
+                ui_ms,
+                t_render,
+                scene_passes,
+                draping,
+            },
+        )
+    }
+
+    /// Input phase: frame rate, turntable, the model's news (snapshot, jobs), the window's
+    /// events and the script's for egui.
+    fn input(
+        &mut self,
+        now: Instant,
+        interval: Option<Duration>,
+    ) -> (egui::RawInput, script::Actions, bool) {
+        if let Some(d) = interval {
+            if let Some(rate) = self.spin_deg_per_s {
+                self.model
+                    .camera
+                    .orbit(-rate.to_radians() * d.as_secs_f32() / 0.008, 0.0);
+            }
+            self.model.turn(d);
         }
         self.last_frame = now;
         // frames per second over the last two seconds of redraws
@@ -512,23 +615,74 @@ impl WindowState {
                 0.0
             };
         }
-        let t_poll = Instant::now();
         let draping = self.model.poll();
-        let poll_ms = t_poll.elapsed().as_secs_f64() * 1e3;
-        // UI pass
-        let raw = self.egui_state.take_egui_input(&self.window);
-        let (model, st) = (&mut self.model, &mut self.ui);
+        let mut raw = self.egui_state.take_egui_input(&self.window);
+        let actions = match &mut self.script {
+            Some(s) => {
+                let a = s.frame(&self.model, &self.ui);
+                if s.done() {
+                    self.script = None;
+                }
+                a
+            }
+            None => script::Actions::default(),
+        };
+        if self.script.is_some() {
+            // scripted keys go to this window even where no window manager gives it focus
+            raw.focused = true;
+        }
+        if !actions.events.is_empty() {
+            raw.events
+                .push(egui::Event::ModifiersChanged(actions.modifiers));
+            raw.events.extend(actions.events.iter().cloned());
+        }
+        (raw, actions, draping)
+    }
+
+    /// Commands phase: the panels read the model and return what to change.
+    fn commands(
+        &mut self,
+        raw: egui::RawInput,
+        focus: Option<String>,
+    ) -> (egui::FullOutput, Vec<model::Command>) {
+        if focus.is_some() {
+            self.ui.focus_request = focus;
+        }
+        let (model, st) = (&self.model, &mut self.ui);
         let mut cmds = Vec::new();
         let out = self
             .egui_ctx
             .run_ui(raw, |ui| cmds = ui::draw(ui, model, st));
         self.egui_state
-            .handle_platform_output(&self.window, out.platform_output);
-        for c in cmds {
-            self.model.apply(&self.gpu, c);
+            .handle_platform_output(&self.window, out.platform_output.clone());
+        (out, cmds)
+    }
+
+    /// Apply phase: the panels' commands, then the script's; the script's state files.
+    fn apply(&mut self, cmds: Vec<model::Command>, actions: &script::Actions) {
+        for c in cmds.into_iter().chain(actions.commands.iter().cloned()) {
+            self.model.apply(c);
         }
-        let ui_ms = t_poll.elapsed().as_secs_f64() * 1e3 - poll_ms;
-        let t_render = Instant::now();
+        for (path, ids) in &actions.state {
+            let text = serde_json::to_string_pretty(&script::state_json(&self.model, ids))
+                .unwrap_or_default();
+            if let Err(e) = std::fs::write(path, text) {
+                self.model
+                    .report(format!("script: cannot write {}: {e}", path.display()));
+            }
+        }
+        if actions.quit {
+            self.quit = true;
+        }
+        if self.script.is_some() {
+            // a running script waits on the clock, not on input
+            self.window.request_redraw();
+        }
+    }
+
+    /// Upload phase: one lane view per simulation, sized to its rect; the avatar and the newest
+    /// cloth on the GPU; the camera framed on what is there when asked.
+    fn upload(&mut self, ppp: f32) -> anyhow::Result<()> {
         // MSAA toggle: rebuild the lane renderers
         let want = if self.model.settings.msaa {
             supported_samples(&self.gpu, self.lane_formats.render, 4)
@@ -541,7 +695,6 @@ impl WindowState {
                 self.egui_renderer.free_texture(&l.tex_id);
             }
         }
-        let ppp = out.pixels_per_point;
         let px = |r: &egui::Rect| {
             (
                 ((r.width() * ppp).round() as u32).clamp(1, self.gpu.max_texture_side()),
@@ -572,13 +725,14 @@ impl WindowState {
             }
         }
         self.ui.lane_textures = self.lanes.iter().map(|l| l.tex_id).collect();
-        if self.model.frame_camera {
+        if self.model.frame_camera && !self.model.body.triangles.is_empty() {
             let aspect = sizes
                 .first()
                 .map(|s| s.0 as f32 / s.1.max(1) as f32)
                 .unwrap_or(1.0);
+            // what is there: the avatar and the cloth of every simulation
             let mut b = self.model.body.aabb();
-            if let Some(l) = self.model.lanes().first() {
+            for l in self.model.lanes() {
                 let c = crate::mesh::Aabb::from_points(l.positions.iter());
                 if c.is_valid() {
                     b.grow(c.min);
@@ -589,13 +743,6 @@ impl WindowState {
             self.model.frame_camera = false;
         }
         let revision = self.model.snapshot.as_ref().map(|s| s.revision);
-        let mut scene_passes = 0u32;
-        let mut encoder = self
-            .gpu
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("frame encoder"),
-            });
         for (i, l) in self.lanes.iter_mut().enumerate() {
             if l.avatar_revision != self.model.avatar_revision {
                 l.renderer.set_avatar(&self.gpu, Some(&self.model.body));
@@ -615,6 +762,14 @@ impl WindowState {
                 self.timing.cloth_uploads += 1;
                 l.drawn = None;
             }
+        }
+        Ok(())
+    }
+
+    /// Draw phase, scenes: each lane's scene pass, only where the picture changed.
+    fn draw_scenes(&mut self, encoder: &mut wgpu::CommandEncoder) -> u32 {
+        let mut scene_passes = 0u32;
+        for l in self.lanes.iter_mut() {
             // the texture keeps its picture: draw only when something in it changed
             let key = (
                 self.model.camera,
@@ -628,7 +783,7 @@ impl WindowState {
             scene_passes += 1;
             l.renderer.render(
                 &self.gpu,
-                &mut encoder,
+                encoder,
                 &l.view,
                 &l.targets,
                 &self.model.camera,
@@ -636,6 +791,31 @@ impl WindowState {
                 None,
             );
         }
+        scene_passes
+    }
+
+    /// Draw phase, panels, then the present phase: tessellates egui, composes the lanes and the
+    /// panels into the swapchain image (and a window screenshot), presents, records the timings,
+    /// saves a screenshot, paces the next redraw and persists the settings.
+    fn draw_panels_and_present(
+        &mut self,
+        out: egui::FullOutput,
+        mut encoder: wgpu::CommandEncoder,
+        shot: Option<ShotRequest>,
+        start: FrameStart,
+    ) -> anyhow::Result<()> {
+        let FrameStart {
+            now,
+            interval,
+            cpu_ms,
+            wait_ms,
+            poll_ms,
+            ui_ms,
+            t_render,
+            scene_passes,
+            draping,
+        } = start;
+        let ppp = out.pixels_per_point;
         let record_ms = t_render.elapsed().as_secs_f64() * 1e3;
         let gpu_diag = self.timing.mode == timing::TimingMode::Gpu;
         let mut gpu_scene_ms = 0.0;
@@ -697,8 +877,7 @@ impl WindowState {
             &prims,
             &screen,
         );
-        let shot = std::mem::take(&mut self.ui.screenshot_requested);
-        let window_shot = (shot && self.model.settings.screenshot_panels).then(|| {
+        let window_shot = shot.as_ref().filter(|s| s.window).map(|_| {
             self.gpu.device.create_texture(&wgpu::TextureDescriptor {
                 label: Some("window screenshot"),
                 size: wgpu::Extent3d {
@@ -814,8 +993,8 @@ impl WindowState {
         if let Some(s) = self.model.history.back_mut() {
             s.render_ms = render_ms;
         }
-        if shot {
-            match self.save_screenshot(window_shot.as_ref()) {
+        if let Some(shot) = shot {
+            match self.save_screenshot(window_shot.as_ref(), shot.path) {
                 Ok(p) => self
                     .model
                     .notify(format!("screenshot saved to {}", p.display())),
@@ -831,7 +1010,7 @@ impl WindowState {
             .map(|v| v.repaint_delay)
             .unwrap_or(Duration::MAX);
         self.repaint_at = None;
-        if delay.is_zero() || self.spin_deg_per_s.is_some() {
+        if delay.is_zero() || self.spin_deg_per_s.is_some() || self.model.turntable {
             self.window.request_redraw();
         } else if delay < Duration::from_secs(3600) {
             self.repaint_at = Some(Instant::now() + delay);
@@ -847,7 +1026,11 @@ impl WindowState {
 
     /// Writes the screenshot PNG: the whole window when `window` is given, else the 3D view's
     /// images (both halves in comparison mode) with their labels burned in.
-    fn save_screenshot(&mut self, window: Option<&wgpu::Texture>) -> anyhow::Result<PathBuf> {
+    fn save_screenshot(
+        &mut self,
+        window: Option<&wgpu::Texture>,
+        path: Option<PathBuf>,
+    ) -> anyhow::Result<PathBuf> {
         let img = match window {
             Some(t) => {
                 let mut bytes = crate::gpu::read_texture(&self.gpu, t, 4)?;
@@ -898,12 +1081,21 @@ impl WindowState {
                 it.fold(first, |a, b| picture::side_by_side(&a, &b))
             }
         };
-        let dir = self.model.settings.screenshot_dir.clone();
-        std::fs::create_dir_all(&dir)
-            .with_context(|| format!("cannot create the folder {}", dir.display()))?;
-        let name =
-            picture::screenshot_name(&self.model.settings.params, self.model.settings.compare);
-        let path = dir.join(name);
+        let path = match path {
+            Some(p) => p,
+            None => self
+                .model
+                .settings
+                .screenshot_dir
+                .join(picture::screenshot_name(
+                    &self.model.settings.params,
+                    self.model.settings.compare,
+                )),
+        };
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create the folder {}", dir.display()))?;
+        }
         img.save(&path)
             .with_context(|| format!("cannot write {}", path.display()))?;
         Ok(path)
@@ -916,7 +1108,8 @@ impl ApplicationHandler<UserEvent> for App {
             return;
         }
         match WindowState::new(event_loop, &self.opts, self.proxy.clone()) {
-            Ok(w) => {
+            Ok(mut w) => {
+                w.script = self.script.take();
                 w.window.request_redraw();
                 self.win = Some(w);
             }
@@ -941,7 +1134,7 @@ impl ApplicationHandler<UserEvent> for App {
             }
             WindowEvent::DroppedFile(path) => {
                 match ui::command_for_file(path.clone()) {
-                    Some(c) => w.model.apply(&w.gpu, c),
+                    Some(c) => w.model.apply(c),
                     None => w.model.report(format!(
                         "{}: not an avatar (.glb, .gltf, .obj) or a pattern (.json)",
                         path.display()
@@ -977,10 +1170,17 @@ impl ApplicationHandler<UserEvent> for App {
         if let (Some(t), Some(w)) = (self.screenshot_at, &mut self.win) {
             if Instant::now() >= t {
                 // the same path as the button and F12
-                w.ui.screenshot_requested = true;
+                w.model.apply(model::Command::Screenshot(None));
                 w.window.request_redraw();
                 self.screenshot_at = None;
             }
+        }
+        if self.win.as_ref().is_some_and(|w| w.quit) {
+            if let Some(w) = &self.win {
+                w.model.settings.save();
+            }
+            event_loop.exit();
+            return;
         }
         if let Some(t) = self.exit_at {
             if Instant::now() >= t {

@@ -1,10 +1,13 @@
 //! The viewer's state without any drawing: the loaded avatar and garment, the baked maps, the
-//! handle on the simulation thread ([`super::worker`]) with its latest snapshot, persisted
-//! settings, and the [`Command`]s the UI sends to change them.
+//! handle on the simulation thread ([`super::worker`]) with its latest snapshot, the camera,
+//! pins and grab, parameter undo/redo, persisted settings, and the [`Command`]s that change
+//! them. The panels only read a `&Model` and push commands; [`Model::apply`] is the one place
+//! state changes.
 //!
-//! The simulation runs on the worker thread; the model only sends it commands and keeps the
-//! newest [`Snapshot`] it published. Baking (GPU) and garment meshing stay on the UI thread:
-//! they happen only when the avatar, the garment, ε, the map size or the spacing change.
+//! Loading an avatar (file + GPU bake), re-baking the maps and meshing a garment run as
+//! background [`Job`]s, so the UI never stalls; [`Model::progress`] lists what is running.
+//! A request made while a job of the same kind runs is remembered and started when that job
+//! ends (the newest wins), so dragging a slider bakes at most twice, never once per value.
 //! Every fallible command leaves the current scene as it was and records a message in
 //! [`Model::error`] for the UI to show.
 
@@ -17,12 +20,17 @@ use crate::gpu::render::{OrbitCamera, RenderOptions};
 use crate::gpu::Gpu;
 use crate::mesh::TriMesh;
 use crate::params::SimParams;
-use crate::scene::GarmentSpec;
+use crate::scene::{GarmentSpec, SceneCamera, SceneFile, SCENE_FILE_VERSION};
+use glam::Vec3;
 use serde::{Deserialize, Serialize};
-use std::collections::VecDeque;
+use std::collections::{BTreeSet, VecDeque};
 use std::path::{Path, PathBuf};
+use std::sync::mpsc;
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
+
+/// Called from other threads (the simulation, background jobs) to make the UI redraw.
+pub type Wake = Arc<dyn Fn() + Send + Sync>;
 
 /// Settings kept between runs in `settings.json` under the user's config directory.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -36,9 +44,9 @@ pub struct Settings {
     pub avatar: Option<PathBuf>,
     /// Last garment (`sheet:N` or a pattern path).
     pub garment: Option<String>,
-    /// Show the debug-maps window.
+    /// Show the debug-maps panel (docked right).
     pub show_debug: bool,
-    /// Show the stats window.
+    /// Show the stats panel (docked at the bottom).
     pub show_stats: bool,
     /// 4× MSAA in the 3D view (slow on software rasterisers).
     pub msaa: bool,
@@ -53,10 +61,7 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Settings {
-            params: SimParams {
-                map_size: 512,
-                ..SimParams::default()
-            },
+            params: default_params(),
             render: RenderOptions::default(),
             avatar: None,
             garment: None,
@@ -67,6 +72,14 @@ impl Default for Settings {
             screenshot_dir: PathBuf::from("screenshots"),
             screenshot_panels: false,
         }
+    }
+}
+
+/// The viewer's default parameters (*Reset parameters*): the library's, with 512² maps.
+pub fn default_params() -> SimParams {
+    SimParams {
+        map_size: 512,
+        ..SimParams::default()
     }
 }
 
@@ -116,7 +129,64 @@ impl Settings {
     }
 }
 
-/// What the UI asks the model to do.
+/// A fixed camera direction (*Front*, *Back*, ...), keeping the target and distance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CameraPreset {
+    /// Looking at the body's front (from +Z).
+    Front,
+    /// Looking at its back (from -Z).
+    Back,
+    /// From the body's left side (+X).
+    Left,
+    /// From its right side (-X).
+    Right,
+    /// From above.
+    Top,
+}
+
+impl CameraPreset {
+    /// Every preset, in the order the UI lists them.
+    pub const ALL: [CameraPreset; 5] = [
+        CameraPreset::Front,
+        CameraPreset::Back,
+        CameraPreset::Left,
+        CameraPreset::Right,
+        CameraPreset::Top,
+    ];
+
+    /// Its name (UI and scripts).
+    pub fn name(self) -> &'static str {
+        match self {
+            CameraPreset::Front => "front",
+            CameraPreset::Back => "back",
+            CameraPreset::Left => "left",
+            CameraPreset::Right => "right",
+            CameraPreset::Top => "top",
+        }
+    }
+
+    /// The preset named `s`.
+    pub fn from_name(s: &str) -> Option<CameraPreset> {
+        CameraPreset::ALL.into_iter().find(|p| p.name() == s)
+    }
+
+    /// (yaw, pitch) radians of [`OrbitCamera`].
+    fn angles(self) -> (f32, f32) {
+        use std::f32::consts::{FRAC_PI_2, PI};
+        match self {
+            CameraPreset::Front => (0.0, 0.05),
+            CameraPreset::Back => (PI, 0.05),
+            CameraPreset::Left => (FRAC_PI_2, 0.05),
+            CameraPreset::Right => (-FRAC_PI_2, 0.05),
+            CameraPreset::Top => (0.0, 1.5),
+        }
+    }
+}
+
+/// Turntable speed, radians of yaw per second.
+pub const TURNTABLE_RAD_PER_S: f32 = 0.5;
+
+/// What the UI (or a script) asks the model to do.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Command {
     /// Load an avatar file (glb/gltf/obj); None = the bundled mannequin.
@@ -129,14 +199,54 @@ pub enum Command {
     Pause,
     /// Simulate exactly one frame.
     Step,
-    /// Back to the garment's starting pose.
+    /// Back to the garment's starting pose (pins stay).
     Reset,
-    /// New parameters from the sliders (re-bakes when ε or the map size change).
+    /// New parameters from the sliders (re-bakes when ε or the map size change; re-meshes when
+    /// the spacing changes). Undoable.
     SetParams(SimParams),
+    /// Every parameter back to its default (undoable).
+    ResetParams,
+    /// Undo the last parameter change.
+    Undo,
+    /// Redo the last undone parameter change.
+    Redo,
     /// Comparison mode on or off (both simulations restart from the garment's start).
     SetCompare(bool),
     /// Export the draped garment (.glb or .obj; the Continuous side in comparison mode).
     Export(PathBuf),
+    /// Save the scene (avatar, garment, parameters, camera, pins) as JSON.
+    SaveScene(PathBuf),
+    /// Open a scene file.
+    OpenScene(PathBuf),
+    /// The UI-owned settings (view options, panels, MSAA, screenshot folder) of this value;
+    /// its parameters, files and comparison flag are ignored.
+    SetView(Box<Settings>),
+    /// Orbit the camera by a drag of (dx, dy) pixels.
+    Orbit(f32, f32),
+    /// Pan by a drag of (dx, dy) pixels in a view `height` pixels high.
+    Pan(f32, f32, f32),
+    /// Multiply the camera distance by this factor.
+    Zoom(f32),
+    /// Frame what is there (the avatar and the cloth).
+    FrameAll,
+    /// Look from a preset direction.
+    CameraPreset(CameraPreset),
+    /// Turn the camera slowly around the avatar, or stop.
+    Turntable(bool),
+    /// Start dragging a particle towards a point (metres): a spring pulls it there.
+    Grab(usize, Vec3),
+    /// Move the grab's target point (metres).
+    MoveGrab(Vec3),
+    /// Let go of the grabbed particle.
+    Release,
+    /// Pin or unpin a particle.
+    TogglePin(usize),
+    /// Remove every pin.
+    ClearPins,
+    /// Save a screenshot (to this file; None: named after the time in the screenshot folder).
+    Screenshot(Option<PathBuf>),
+    /// Hide the error message.
+    DismissError,
 }
 
 /// Per-frame timings kept for the stats plot.
@@ -146,25 +256,136 @@ pub struct FrameSample {
     pub collision_ms: f64,
     /// Cloth solver, ms.
     pub cloth_ms: f64,
-    /// CPU time to record and submit the UI's drawing, ms (of the redraw that showed it).
+    /// Wall time of the redraw that showed it (input to present), ms.
     pub render_ms: f64,
     /// Wall time between simulated frames, ms.
     pub frame_ms: f64,
 }
 
+/// A particle being dragged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grab {
+    /// The particle.
+    pub particle: usize,
+    /// Where the spring pulls it, metres.
+    pub target: Vec3,
+}
+
+/// A computation on another thread; its result arrives through a channel.
+struct Job<T> {
+    /// What it does, for the progress line.
+    what: String,
+    started: Instant,
+    rx: mpsc::Receiver<anyhow::Result<T>>,
+}
+
+impl<T: Send + 'static> Job<T> {
+    fn spawn(
+        what: String,
+        wake: &Wake,
+        f: impl FnOnce() -> anyhow::Result<T> + Send + 'static,
+    ) -> Job<T> {
+        let (tx, rx) = mpsc::channel();
+        let wake = wake.clone();
+        let spawned = std::thread::Builder::new()
+            .name("tryon-job".into())
+            .spawn(move || {
+                let r = f();
+                let _ = tx.send(r);
+                wake();
+            });
+        if let Err(e) = spawned {
+            // no thread: the job fails with the reason (the channel end is still ours)
+            let (tx, rx2) = mpsc::channel();
+            let _ = tx.send(Err(anyhow::anyhow!("could not start a thread: {e}")));
+            return Job {
+                what,
+                started: Instant::now(),
+                rx: rx2,
+            };
+        }
+        Job {
+            what,
+            started: Instant::now(),
+            rx,
+        }
+    }
+
+    /// The result, once it is there.
+    fn take(&self) -> Option<anyhow::Result<T>> {
+        match self.rx.try_recv() {
+            Ok(r) => Some(r),
+            Err(mpsc::TryRecvError::Empty) => None,
+            Err(mpsc::TryRecvError::Disconnected) => Some(Err(anyhow::anyhow!(
+                "{}: the job stopped unexpectedly",
+                self.what
+            ))),
+        }
+    }
+}
+
+/// A loaded and baked avatar.
+struct AvatarLoad {
+    body: TriMesh,
+    label: String,
+    path: Option<PathBuf>,
+    maps: BodyMaps,
+    bake_ms: f64,
+    /// A problem met on the way (the asked-for file failed and the mannequin was used).
+    warning: Option<String>,
+}
+
+/// Baked maps and what they were baked with.
+struct Bake {
+    maps: BodyMaps,
+    key: BakeKey,
+    ms: f64,
+}
+
+/// What a set of maps depends on: the avatar (revision), ε and the size.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct BakeKey {
+    avatar_revision: u64,
+    epsilon_m: f32,
+    map_size: u32,
+}
+
+/// A meshed garment.
+struct Meshed {
+    cloth: Cloth,
+    weld: Option<crate::sim::WeldFn>,
+    spec: GarmentSpec,
+    /// The avatar revision it was built on.
+    avatar_revision: u64,
+}
+
+/// A scene file being opened: applied once its avatar and garment are loaded.
+struct PendingScene {
+    path: PathBuf,
+    camera: Option<SceneCamera>,
+    pins: Vec<usize>,
+}
+
+/// Number of frames kept in [`Model::history`].
+pub const HISTORY: usize = 300;
+/// Parameter edits closer together than this are one undo step (a slider drag).
+const UNDO_MERGE: Duration = Duration::from_millis(700);
+/// Most undo steps kept.
+const UNDO_DEPTH: usize = 100;
+
 /// The loaded scene and the handle on the simulation.
 pub struct Model {
-    /// Persisted settings (the UI edits `settings.params` and sends [`Command::SetParams`]).
+    /// Persisted settings (the UI sends [`Command::SetParams`] / [`Command::SetView`]).
     pub settings: Settings,
-    /// The body.
+    /// The body (empty until the first avatar has loaded).
     pub body: Arc<TriMesh>,
     /// Label of the body's source.
     pub avatar_label: String,
     /// The garment being simulated.
     pub garment: GarmentSpec,
-    /// The maps the simulation uses.
-    pub maps: Option<BodyMaps>,
-    /// Last bake time, ms.
+    /// The maps the simulation uses, shared with the simulation thread.
+    pub maps: Option<Arc<BodyMaps>>,
+    /// Time of the last bake that finished, ms.
     pub bake_ms: f64,
     /// Bumped on every re-bake (debug textures rebuild when it changes).
     pub maps_revision: u64,
@@ -184,38 +405,78 @@ pub struct Model {
     pub camera: OrbitCamera,
     /// The camera should be re-framed on the scene at the next draw.
     pub frame_camera: bool,
-    /// Particles of the garment as built (0 before the first snapshot arrives).
+    /// The camera turns by itself ([`TURNTABLE_RAD_PER_S`]).
+    pub turntable: bool,
+    /// Particles of the garment as built (0 before the first one).
     pub particles: usize,
+    /// Pinned particles (they survive parameter changes and reset).
+    pub pins: BTreeSet<usize>,
+    /// The particle being dragged.
+    pub grab: Option<Grab>,
+    /// A screenshot was asked for (to this file, or named after the time).
+    pub screenshot: Option<Option<PathBuf>>,
+    /// Parameters before each undoable change, oldest first.
+    undo: Vec<SimParams>,
+    /// Undone parameters, most recent last.
+    redo: Vec<SimParams>,
+    last_edit: Option<Instant>,
+    /// The avatar file in use (None: the bundled mannequin).
+    avatar_path: Option<PathBuf>,
+    /// Starting positions of the current garment (pins follow a re-mesh by position).
+    start_positions: Vec<Vec3>,
+    baked: Option<BakeKey>,
+    avatar_job: Option<Job<AvatarLoad>>,
+    /// The avatar to load once the running job ends, and whether to fall back on failure.
+    want_avatar: Option<(Option<PathBuf>, bool)>,
+    bake_job: Option<Job<Bake>>,
+    garment_job: Option<Job<Meshed>>,
+    want_garment: Option<GarmentSpec>,
+    pending_scene: Option<PendingScene>,
     worker: SimWorker,
-    baker: GpuBaker,
-    baked_with: (f32, u32),
+    baker: Arc<GpuBaker>,
+    gpu: Arc<Gpu>,
+    wake: Wake,
     last_frames: u64,
     last_scene_revision: u64,
     last_message: Option<u64>,
     last_sample_at: Option<Instant>,
 }
 
-/// Number of frames kept in [`Model::history`].
-pub const HISTORY: usize = 300;
+/// A handle on the same device and queue for a background job (wgpu handles are shared).
+fn gpu_handle(gpu: &Gpu) -> Gpu {
+    Gpu {
+        instance: gpu.instance.clone(),
+        adapter: gpu.adapter.clone(),
+        device: gpu.device.clone(),
+        queue: gpu.queue.clone(),
+    }
+}
 
 impl Model {
-    /// Loads the saved avatar and garment (falling back to the defaults, then to a sphere and a
-    /// sheet, so the viewer always opens) and starts the simulation thread; `wake` is called
-    /// from that thread whenever it publishes a snapshot.
+    /// Starts the simulation thread and loading the avatar and garment (`avatar` / `garment`,
+    /// else the last ones used, else the bundled mannequin and t-shirt) in the background. A
+    /// bad avatar falls back to the bundled mannequin, a bad garment to a sheet, so the viewer
+    /// always opens; the problem is shown. `wake` is called from other threads whenever
+    /// something new is ready.
     pub fn new(
         gpu: &Gpu,
         settings: Settings,
         avatar: Option<PathBuf>,
         garment: Option<GarmentSpec>,
-        wake: Box<dyn Fn() + Send>,
+        wake: Wake,
     ) -> anyhow::Result<Model> {
-        let baker = GpuBaker::new(gpu)?;
-        let worker = SimWorker::spawn(wake)?;
+        let baker = Arc::new(GpuBaker::new(gpu)?);
+        let w = wake.clone();
+        let worker = SimWorker::spawn(Box::new(move || w()))?;
         worker.send(WorkerCmd::Compare(settings.compare));
+        let garment = garment
+            .or_else(|| settings.garment.as_deref().and_then(|g| g.parse().ok()))
+            .unwrap_or_else(|| GarmentSpec::Pattern(crate::scene::default_garment_path()));
+        let avatar = avatar.or_else(|| settings.avatar.clone());
         let mut m = Model {
             body: Arc::new(TriMesh::default()),
             avatar_label: String::new(),
-            garment: GarmentSpec::Sheet { particles: 2400 },
+            garment: garment.clone(),
             maps: None,
             bake_ms: 0.0,
             maps_revision: 0,
@@ -227,30 +488,34 @@ impl Model {
             info: None,
             camera: OrbitCamera::default(),
             frame_camera: true,
+            turntable: false,
             particles: 0,
+            pins: BTreeSet::new(),
+            grab: None,
+            screenshot: None,
+            undo: Vec::new(),
+            redo: Vec::new(),
+            last_edit: None,
+            avatar_path: None,
+            start_positions: Vec::new(),
+            baked: None,
+            avatar_job: None,
+            want_avatar: None,
+            bake_job: None,
+            garment_job: None,
+            want_garment: Some(garment),
+            pending_scene: None,
             worker,
             baker,
-            baked_with: (f32::NAN, 0),
+            gpu: Arc::new(gpu_handle(gpu)),
+            wake,
             last_frames: 0,
             last_scene_revision: u64::MAX,
             last_message: None,
             last_sample_at: None,
             settings,
         };
-        let avatar = avatar.or_else(|| m.settings.avatar.clone());
-        if let Err(e) = m.load_avatar(gpu, avatar.as_deref()) {
-            m.report(format!("{e:#}"));
-            let sphere =
-                crate::body::shapes::uv_sphere(glam::Vec3::new(0.0, 1.0, 0.0), 0.3, 48, 96);
-            m.set_body(gpu, sphere, "sphere (fallback)".into())?;
-        }
-        let garment = garment
-            .or_else(|| m.settings.garment.as_deref().and_then(|g| g.parse().ok()))
-            .unwrap_or_else(|| GarmentSpec::Pattern(crate::scene::default_garment_path()));
-        if let Err(e) = m.load_garment(&garment) {
-            m.report(format!("{e:#}"));
-            m.load_garment(&GarmentSpec::Sheet { particles: 2400 })?;
-        }
+        m.request_avatar(avatar, true);
         Ok(m)
     }
 
@@ -267,10 +532,17 @@ impl Model {
     }
 
     /// Applies one command; errors are reported, the scene stays as it was.
-    pub fn apply(&mut self, gpu: &Gpu, command: Command) {
+    pub fn apply(&mut self, command: Command) {
         let r = match command {
-            Command::OpenAvatar(path) => self.open_avatar(gpu, path.as_deref()),
-            Command::OpenGarment(spec) => self.load_garment(&spec),
+            Command::OpenAvatar(path) => {
+                self.request_avatar(path, false);
+                Ok(())
+            }
+            Command::OpenGarment(spec) => {
+                self.pins.clear();
+                self.request_garment(spec);
+                Ok(())
+            }
             Command::Play => {
                 self.playing = true;
                 self.worker.send(WorkerCmd::Play);
@@ -291,7 +563,32 @@ impl Model {
                 self.history.clear();
                 Ok(())
             }
-            Command::SetParams(p) => self.set_params(gpu, p),
+            Command::SetParams(p) => {
+                self.remember_params(true);
+                self.set_params(p);
+                Ok(())
+            }
+            Command::ResetParams => {
+                self.remember_params(false);
+                self.set_params(default_params());
+                Ok(())
+            }
+            Command::Undo => {
+                if let Some(p) = self.undo.pop() {
+                    self.redo.push(self.settings.params.clone());
+                    self.set_params(p);
+                }
+                self.last_edit = None;
+                Ok(())
+            }
+            Command::Redo => {
+                if let Some(p) = self.redo.pop() {
+                    self.undo.push(self.settings.params.clone());
+                    self.set_params(p);
+                }
+                self.last_edit = None;
+                Ok(())
+            }
             Command::SetCompare(on) => {
                 self.settings.compare = on;
                 self.worker.send(WorkerCmd::Compare(on));
@@ -299,19 +596,104 @@ impl Model {
                 Ok(())
             }
             Command::Export(path) => self.export(&path),
+            Command::SaveScene(path) => self.save_scene(&path),
+            Command::OpenScene(path) => self.open_scene(&path),
+            Command::SetView(s) => {
+                let s = *s;
+                self.settings.render = s.render;
+                self.settings.show_debug = s.show_debug;
+                self.settings.show_stats = s.show_stats;
+                self.settings.msaa = s.msaa;
+                self.settings.screenshot_dir = s.screenshot_dir;
+                self.settings.screenshot_panels = s.screenshot_panels;
+                Ok(())
+            }
+            Command::Orbit(dx, dy) => {
+                self.camera.orbit(dx, dy);
+                Ok(())
+            }
+            Command::Pan(dx, dy, h) => {
+                self.camera.pan(dx, dy, h);
+                Ok(())
+            }
+            Command::Zoom(f) => {
+                self.camera.zoom(f);
+                Ok(())
+            }
+            Command::FrameAll => {
+                self.frame_camera = true;
+                Ok(())
+            }
+            Command::CameraPreset(p) => {
+                let (yaw, pitch) = p.angles();
+                self.camera.yaw = yaw;
+                self.camera.pitch = pitch;
+                self.turntable = false;
+                Ok(())
+            }
+            Command::Turntable(on) => {
+                self.turntable = on;
+                Ok(())
+            }
+            Command::Grab(particle, target) => {
+                self.grab = Some(Grab { particle, target });
+                self.worker.send(WorkerCmd::Grab(self.grab));
+                Ok(())
+            }
+            Command::MoveGrab(target) => {
+                if let Some(g) = &mut self.grab {
+                    g.target = target;
+                    self.worker.send(WorkerCmd::Grab(self.grab));
+                }
+                Ok(())
+            }
+            Command::Release => {
+                self.grab = None;
+                self.worker.send(WorkerCmd::Grab(None));
+                Ok(())
+            }
+            Command::TogglePin(i) => {
+                if !self.pins.remove(&i) {
+                    self.pins.insert(i);
+                }
+                self.send_pins();
+                Ok(())
+            }
+            Command::ClearPins => {
+                self.pins.clear();
+                self.send_pins();
+                Ok(())
+            }
+            Command::Screenshot(path) => {
+                self.screenshot = Some(path);
+                Ok(())
+            }
+            Command::DismissError => {
+                self.error = None;
+                Ok(())
+            }
         };
         if let Err(e) = r {
             self.report(format!("{e:#}"));
         }
     }
 
-    /// Takes the newest snapshot from the simulation thread; true when there was one.
+    /// Advances the camera's turntable by `dt` of wall time.
+    pub fn turn(&mut self, dt: Duration) {
+        if self.turntable {
+            self.camera.yaw += TURNTABLE_RAD_PER_S * dt.as_secs_f32();
+        }
+    }
+
+    /// Collects finished background jobs and takes the newest snapshot from the simulation
+    /// thread; true when something new arrived.
     pub fn poll(&mut self) -> bool {
+        let jobs = self.poll_jobs();
         if !self.worker.is_alive() && self.error.is_none() {
             self.report("the simulation thread stopped unexpectedly; restart the viewer".into());
         }
         let Some(snap) = self.worker.take() else {
-            return false;
+            return jobs;
         };
         if let Some((n, msg)) = &snap.message {
             if self.last_message != Some(*n) {
@@ -362,125 +744,403 @@ impl Model {
             .unwrap_or(&[])
     }
 
-    /// The simulation thread sleeps (paused or at rest): nothing new will arrive by itself.
+    /// The simulation thread sleeps (paused or at rest) and no job runs: nothing new will
+    /// arrive by itself.
     pub fn idle(&self) -> bool {
-        !self.playing || self.snapshot.as_ref().is_some_and(|s| s.at_rest)
+        self.busy().is_none()
+            && (!self.playing || self.snapshot.as_ref().is_some_and(|s| s.at_rest))
     }
 
-    fn open_avatar(&mut self, gpu: &Gpu, path: Option<&Path>) -> anyhow::Result<()> {
-        // keep the old avatar, maps and cloth if either the avatar or the garment fails
-        let old = (
-            self.body.clone(),
-            self.avatar_label.clone(),
-            self.maps.clone(),
-            self.baked_with,
-            self.settings.avatar.clone(),
-        );
-        let r = self.load_avatar(gpu, path).and_then(|_| {
-            let g = self.garment.clone();
-            self.load_garment(&g)
-        });
-        if r.is_err() && !Arc::ptr_eq(&old.0, &self.body) {
-            let (body, label, maps, baked, setting) = old;
-            self.body = body;
-            self.avatar_label = label;
-            self.maps = maps;
-            self.baked_with = baked;
-            self.settings.avatar = setting;
-            self.maps_revision += 1;
-            self.avatar_revision += 1;
-        }
-        r
+    /// The background job running now and for how long (loading, baking, meshing).
+    pub fn busy(&self) -> Option<(&str, Duration)> {
+        let a = self.avatar_job.as_ref().map(|j| (&j.what, j.started));
+        let b = self.bake_job.as_ref().map(|j| (&j.what, j.started));
+        let g = self.garment_job.as_ref().map(|j| (&j.what, j.started));
+        a.or(b).or(g).map(|(w, t)| (w.as_str(), t.elapsed()))
     }
 
-    fn load_avatar(&mut self, gpu: &Gpu, path: Option<&Path>) -> anyhow::Result<()> {
-        let path = path
-            .map(Path::to_path_buf)
-            .unwrap_or_else(crate::scene::default_avatar_path);
-        let loaded = crate::scene::load_avatar(&path, crate::mesh::import::Units::M)?;
-        for w in &loaded.warnings {
-            eprintln!("tryon: warning: {w}");
-        }
-        self.set_body(gpu, loaded.mesh, path.display().to_string())?;
-        self.settings.avatar = Some(path).filter(|p| *p != crate::scene::default_avatar_path());
-        Ok(())
+    /// Undo and redo steps available.
+    pub fn undo_redo(&self) -> (usize, usize) {
+        (self.undo.len(), self.redo.len())
     }
 
-    fn set_body(&mut self, gpu: &Gpu, body: TriMesh, label: String) -> anyhow::Result<()> {
-        let p = &self.settings.params;
-        let t0 = Instant::now();
-        let maps = self.baker.bake(gpu, &body, p.epsilon_m, p.map_size)?;
-        self.bake_ms = t0.elapsed().as_secs_f64() * 1e3;
-        self.baked_with = (p.epsilon_m, p.map_size);
-        self.body = Arc::new(body);
-        self.avatar_label = label;
-        self.maps = Some(maps);
-        self.maps_revision += 1;
-        self.avatar_revision += 1;
-        self.frame_camera = true;
-        Ok(())
+    /// The avatar file in use (None: the bundled mannequin).
+    pub fn avatar_path(&self) -> Option<&Path> {
+        self.avatar_path.as_deref()
     }
 
-    fn load_garment(&mut self, spec: &GarmentSpec) -> anyhow::Result<()> {
-        let maps = self
-            .maps
-            .clone()
-            .ok_or_else(|| anyhow::anyhow!("no avatar loaded"))?;
-        let (cloth, weld): (Cloth, _) =
-            crate::scene::build_cloth(spec, &self.body, &self.settings.params)?;
-        if cloth.is_empty() {
-            anyhow::bail!("garment {spec} has no particles");
-        }
-        self.particles = cloth.len();
-        self.worker.send(WorkerCmd::Scene(Box::new(SceneInput {
-            cloth,
-            weld,
-            maps,
-            params: self.settings.params.clone(),
-            body: self.body.clone(),
-        })));
-        if self.playing {
-            self.worker.send(WorkerCmd::Play);
-        }
-        self.garment = spec.clone();
-        self.settings.garment = Some(spec.to_string());
-        self.history.clear();
-        Ok(())
-    }
-
-    fn set_params(&mut self, gpu: &Gpu, params: SimParams) -> anyhow::Result<()> {
-        let params = params.clamped();
-        let rebake = (params.epsilon_m, params.map_size) != self.baked_with;
-        let respace = params.particle_spacing_m != self.settings.params.particle_spacing_m;
-        if rebake {
-            let t0 = Instant::now();
-            let maps = self
-                .baker
-                .bake(gpu, &self.body, params.epsilon_m, params.map_size)?;
-            self.bake_ms = t0.elapsed().as_secs_f64() * 1e3;
-            self.baked_with = (params.epsilon_m, params.map_size);
-            self.worker.send(WorkerCmd::Maps(Box::new(maps.clone())));
-            self.maps = Some(maps);
-            self.maps_revision += 1;
-        }
-        let old = std::mem::replace(&mut self.settings.params, params.clone());
-        if respace && matches!(self.garment, GarmentSpec::Pattern(_)) {
-            let g = self.garment.clone();
-            if let Err(e) = self.load_garment(&g) {
-                self.settings.params.particle_spacing_m = old.particle_spacing_m;
-                self.worker
-                    .send(WorkerCmd::Params(self.settings.params.clone()));
-                return Err(e);
-            }
-        }
-        self.worker.send(WorkerCmd::Params(params));
-        Ok(())
+    /// The map size of the maps in use (what the simulation collides with), pixels.
+    pub fn baked_map_size(&self) -> Option<u32> {
+        self.maps.as_ref().map(|m| m.size)
     }
 
     /// The lane an export or a single-view screenshot uses: the Continuous one in comparison
     /// mode, else the only one.
     pub fn main_lane(&self) -> Option<&LaneSnapshot> {
         self.lanes().last()
+    }
+
+    /// Saves the old parameters for undo before a change; edits in quick succession (one
+    /// slider drag) are one step when `merge`.
+    fn remember_params(&mut self, merge: bool) {
+        let now = Instant::now();
+        let merged = merge && self.last_edit.is_some_and(|t| now - t < UNDO_MERGE);
+        if !merged {
+            self.undo.push(self.settings.params.clone());
+            if self.undo.len() > UNDO_DEPTH {
+                self.undo.remove(0);
+            }
+        }
+        self.redo.clear();
+        self.last_edit = merge.then_some(now);
+    }
+
+    fn set_params(&mut self, params: SimParams) {
+        let params = params.clamped();
+        let old = std::mem::replace(&mut self.settings.params, params.clone());
+        self.worker.send(WorkerCmd::Params(params.clone()));
+        self.request_bake();
+        if params.particle_spacing_m != old.particle_spacing_m {
+            let spec = match &self.garment {
+                GarmentSpec::Sheet { .. } => GarmentSpec::Sheet {
+                    particles: crate::cloth::sheet::sheet_particles_for_spacing(
+                        &self.body.aabb(),
+                        params.particle_spacing_m,
+                        &params,
+                    ),
+                },
+                g => g.clone(),
+            };
+            self.request_garment(spec);
+        }
+    }
+
+    fn send_pins(&self) {
+        self.worker
+            .send(WorkerCmd::Pins(self.pins.iter().copied().collect()));
+    }
+
+    /// Loads `path` (None: the bundled mannequin) and bakes it in the background. With
+    /// `fallback` (start-up) a file that fails gives the bundled mannequin, and a mannequin file
+    /// that fails the one built from the default measurements.
+    fn request_avatar(&mut self, path: Option<PathBuf>, fallback: bool) {
+        if self.avatar_job.is_some() {
+            self.want_avatar = Some((path, fallback));
+            return;
+        }
+        let p = &self.settings.params;
+        let (eps, size) = (p.epsilon_m, p.map_size);
+        let (gpu, baker) = (self.gpu.clone(), self.baker.clone());
+        let name = path
+            .as_deref()
+            .and_then(Path::file_name)
+            .map(|n| n.to_string_lossy().to_string())
+            .unwrap_or_else(|| "the mannequin".into());
+        let what = format!("loading {name} and baking {size}² maps");
+        self.avatar_job = Some(Job::spawn(what, &self.wake, move || {
+            let load = |path: Option<&Path>| -> anyhow::Result<(TriMesh, String, Option<PathBuf>)> {
+                let file = path
+                    .map(Path::to_path_buf)
+                    .unwrap_or_else(crate::scene::default_avatar_path);
+                let loaded = crate::scene::load_avatar(&file, crate::mesh::import::Units::M)?;
+                for w in &loaded.warnings {
+                    eprintln!("tryon: warning: {w}");
+                }
+                let label = file.display().to_string();
+                Ok((loaded.mesh, label, path.map(Path::to_path_buf)))
+            };
+            let mut warning = None;
+            let (body, label, path) = match load(path.as_deref()) {
+                Ok(b) => b,
+                Err(e) if fallback => {
+                    let mut w = format!("{e:#}; showing the default mannequin instead");
+                    let b = if path.is_some() {
+                        load(None).ok()
+                    } else {
+                        None
+                    };
+                    let b = match b {
+                        Some(b) => b,
+                        None => {
+                            let m = crate::body::mannequin::Measurements::default();
+                            let mesh = crate::body::mannequin::make_mannequin(&m)
+                                .map_err(anyhow::Error::msg)?;
+                            w = format!(
+                                "{e:#}; showing a mannequin built from the default measurements"
+                            );
+                            (mesh, "mannequin (default measurements)".into(), None)
+                        }
+                    };
+                    warning = Some(w);
+                    b
+                }
+                Err(e) => return Err(e),
+            };
+            let t0 = Instant::now();
+            let maps = baker.bake(&gpu, &body, eps, size)?;
+            Ok(AvatarLoad {
+                body,
+                label,
+                path,
+                maps,
+                bake_ms: t0.elapsed().as_secs_f64() * 1e3,
+                warning,
+            })
+        }));
+    }
+
+    /// Re-bakes the maps when ε or the map size no longer match them (in the background; one
+    /// bake at a time, the newest values win).
+    fn request_bake(&mut self) {
+        let p = &self.settings.params;
+        let key = BakeKey {
+            avatar_revision: self.avatar_revision,
+            epsilon_m: p.epsilon_m,
+            map_size: p.map_size,
+        };
+        if self.baked == Some(key) || self.bake_job.is_some() || self.avatar_job.is_some() {
+            // a running job re-checks when it ends
+            return;
+        }
+        if self.body.triangles.is_empty() {
+            return;
+        }
+        let (gpu, baker, body) = (self.gpu.clone(), self.baker.clone(), self.body.clone());
+        let what = format!("baking {}² maps", key.map_size);
+        self.bake_job = Some(Job::spawn(what, &self.wake, move || {
+            let t0 = Instant::now();
+            let maps = baker.bake(&gpu, &body, key.epsilon_m, key.map_size)?;
+            Ok(Bake {
+                maps,
+                key,
+                ms: t0.elapsed().as_secs_f64() * 1e3,
+            })
+        }));
+    }
+
+    /// Meshes `spec` on the current body in the background (one at a time, the newest wins).
+    fn request_garment(&mut self, spec: GarmentSpec) {
+        if self.garment_job.is_some() || self.avatar_job.is_some() || self.maps.is_none() {
+            self.want_garment = Some(spec);
+            return;
+        }
+        self.want_garment = None;
+        let (body, params) = (self.body.clone(), self.settings.params.clone());
+        let avatar_revision = self.avatar_revision;
+        let what = format!("meshing {}", short_name(&spec.to_string()));
+        self.garment_job = Some(Job::spawn(what, &self.wake, move || {
+            let (cloth, weld) = crate::scene::build_cloth(&spec, &body, &params)?;
+            if cloth.is_empty() {
+                anyhow::bail!("garment {spec} has no particles");
+            }
+            Ok(Meshed {
+                cloth,
+                weld,
+                spec,
+                avatar_revision,
+            })
+        }));
+    }
+
+    /// Takes the results of finished jobs and starts what was waiting; true when one ended.
+    fn poll_jobs(&mut self) -> bool {
+        let mut any = false;
+        if let Some(r) = self.avatar_job.as_ref().and_then(Job::take) {
+            any = true;
+            self.avatar_job = None;
+            match r {
+                Ok(a) => self.avatar_loaded(a),
+                Err(e) => {
+                    self.report(format!("{e:#}"));
+                    self.pending_scene = None;
+                }
+            }
+            if let Some((path, fallback)) = self.want_avatar.take() {
+                self.request_avatar(path, fallback);
+            } else if let Some(g) = self.want_garment.take() {
+                self.request_garment(g);
+            }
+            self.request_bake();
+        }
+        if let Some(r) = self.bake_job.as_ref().and_then(Job::take) {
+            any = true;
+            self.bake_job = None;
+            match r {
+                Ok(b) if b.key.avatar_revision == self.avatar_revision => {
+                    let maps = Arc::new(b.maps);
+                    self.worker.send(WorkerCmd::Maps(maps.clone()));
+                    self.maps = Some(maps);
+                    self.baked = Some(b.key);
+                    self.bake_ms = b.ms;
+                    self.maps_revision += 1;
+                }
+                Ok(_) => {} // baked for an avatar since replaced
+                Err(e) => {
+                    self.report(format!("{e:#}"));
+                    // keep the maps in use; remember what failed so it is not retried
+                    let p = &self.settings.params;
+                    self.baked = Some(BakeKey {
+                        avatar_revision: self.avatar_revision,
+                        epsilon_m: p.epsilon_m,
+                        map_size: p.map_size,
+                    });
+                }
+            }
+            self.request_bake();
+        }
+        if let Some(r) = self.garment_job.as_ref().and_then(Job::take) {
+            any = true;
+            self.garment_job = None;
+            match r {
+                Ok(m) if m.avatar_revision == self.avatar_revision => self.garment_meshed(m),
+                Ok(_) => {}
+                Err(e) => {
+                    self.report(format!("{e:#}"));
+                    if self.particles == 0 && self.want_garment.is_none() {
+                        // nothing simulates yet (start-up): a sheet rather than an empty view
+                        self.want_garment = Some(GarmentSpec::Sheet { particles: 2400 });
+                    }
+                    self.pending_scene = None;
+                }
+            }
+            if let Some(g) = self.want_garment.take() {
+                self.request_garment(g);
+            }
+        }
+        any
+    }
+
+    fn avatar_loaded(&mut self, a: AvatarLoad) {
+        if let Some(w) = a.warning {
+            self.report(w);
+        }
+        // the maps match the new avatar at the values it was baked with; request_bake re-bakes
+        // when the sliders moved meanwhile
+        self.baked = Some(BakeKey {
+            avatar_revision: self.avatar_revision + 1,
+            epsilon_m: a.maps.epsilon_m,
+            map_size: a.maps.size,
+        });
+        self.body = Arc::new(a.body);
+        self.avatar_label = a.label;
+        self.avatar_path = a.path.clone();
+        self.settings.avatar = a.path;
+        self.maps = Some(Arc::new(a.maps));
+        self.bake_ms = a.bake_ms;
+        self.maps_revision += 1;
+        self.avatar_revision += 1;
+        if self
+            .pending_scene
+            .as_ref()
+            .is_none_or(|s| s.camera.is_none())
+        {
+            self.frame_camera = true;
+        }
+        if self.want_garment.is_none() {
+            // the garment is re-sewn on the new body
+            self.want_garment = Some(self.garment.clone());
+        }
+    }
+
+    fn garment_meshed(&mut self, m: Meshed) {
+        let Some(maps) = self.maps.clone() else {
+            self.want_garment = Some(m.spec);
+            return;
+        };
+        let starts: Vec<Vec3> = m.cloth.pos.clone();
+        // pins: from a scene file being opened, else carried over by position (a re-mesh)
+        let pins: BTreeSet<usize> = match self.pending_scene.take() {
+            Some(s) => {
+                if let Some(c) = s.camera {
+                    self.camera.yaw = c.yaw_rad;
+                    self.camera.pitch = c.pitch_rad;
+                    self.camera.distance = c.distance_m;
+                    self.camera.target = Vec3::from(c.target_m);
+                }
+                let bad: Vec<usize> = s
+                    .pins
+                    .iter()
+                    .copied()
+                    .filter(|&i| i >= starts.len())
+                    .collect();
+                if !bad.is_empty() {
+                    self.report(format!(
+                        "scene file {}: pinned particles {bad:?} do not exist (the garment has {} particles); they are left out",
+                        s.path.display(),
+                        starts.len()
+                    ));
+                }
+                self.notify(format!("scene opened from {}", s.path.display()));
+                s.pins.into_iter().filter(|&i| i < starts.len()).collect()
+            }
+            None => self
+                .pins
+                .iter()
+                .filter_map(|&i| self.start_positions.get(i))
+                .filter_map(|&p| nearest(&starts, p))
+                .collect(),
+        };
+        self.particles = m.cloth.len();
+        self.worker.send(WorkerCmd::Scene(Box::new(SceneInput {
+            cloth: m.cloth,
+            weld: m.weld,
+            maps,
+            params: self.settings.params.clone(),
+            body: self.body.clone(),
+        })));
+        self.pins = pins;
+        self.grab = None;
+        self.send_pins();
+        if self.playing {
+            self.worker.send(WorkerCmd::Play);
+        }
+        self.start_positions = starts;
+        self.settings.garment = Some(m.spec.to_string());
+        self.garment = m.spec;
+        self.history.clear();
+    }
+
+    /// The scene as a scene file says it.
+    pub fn scene_file(&self) -> SceneFile {
+        let c = &self.camera;
+        SceneFile {
+            version: SCENE_FILE_VERSION,
+            avatar: self.avatar_path.clone(),
+            garment: self.garment.to_string(),
+            params: self.settings.params.clone(),
+            camera: Some(SceneCamera {
+                yaw_rad: c.yaw,
+                pitch_rad: c.pitch,
+                distance_m: c.distance,
+                target_m: c.target.to_array(),
+            }),
+            pins: self.pins.iter().copied().collect(),
+        }
+    }
+
+    fn save_scene(&mut self, path: &Path) -> anyhow::Result<()> {
+        self.scene_file().save(path)?;
+        self.notify(format!("scene saved to {}", path.display()));
+        Ok(())
+    }
+
+    fn open_scene(&mut self, path: &Path) -> anyhow::Result<()> {
+        let s = SceneFile::load(path)?;
+        let spec = s.garment_spec().map_err(anyhow::Error::msg)?;
+        self.remember_params(false);
+        self.settings.params = s.params.clamped();
+        self.worker
+            .send(WorkerCmd::Params(self.settings.params.clone()));
+        self.pending_scene = Some(PendingScene {
+            path: path.to_path_buf(),
+            camera: s.camera,
+            pins: s.pins.clone(),
+        });
+        self.pins.clear();
+        self.garment = spec.clone();
+        self.want_garment = Some(spec);
+        self.request_avatar(s.avatar.clone(), false);
+        Ok(())
     }
 
     fn export(&mut self, path: &Path) -> anyhow::Result<()> {
@@ -491,6 +1151,23 @@ impl Model {
         self.notify(format!("garment exported to {}", path.display()));
         Ok(())
     }
+}
+
+/// The index of the point of `points` nearest to `p`.
+fn nearest(points: &[Vec3], p: Vec3) -> Option<usize> {
+    points
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.distance_squared(p).total_cmp(&b.1.distance_squared(p)))
+        .map(|(i, _)| i)
+}
+
+/// The file name of a garment label (`sheet:N` stays as it is).
+fn short_name(s: &str) -> String {
+    Path::new(s)
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| s.to_string())
 }
 
 /// Particles that the maps' point test (§2.4 steps 1–3) finds inside the ε-offset body.

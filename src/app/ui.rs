@@ -1,18 +1,28 @@
-//! The viewer's egui panels: Controls (files, parameters, playback, comparison mode,
-//! screenshots, export), Debug (the four body maps with zoom, pan, hover read-out and the cloth
-//! particles on top) and Stats (timings, per-simulation accuracy and a plot), and the 3D view:
-//! one image, or two side by side in comparison mode, each with its label.
-//! The panels only read the model and push [`Command`]s; the shell applies them and renders the
-//! images whose texture ids it leaves in [`UiState::lane_textures`].
+//! The viewer's egui panels: Controls (files, scene, parameters, playback, view, screenshots,
+//! export) docked left, Debug (the four body maps with zoom, pan, hover read-out and the cloth
+//! particles that belong to the shown map) docked right, Stats (timings, per-simulation
+//! accuracy and a plot) docked at the bottom, and the 3D view in what is left: one image, or
+//! two side by side in comparison mode, with grab and pin on the cloth.
+//!
+//! The panels only read the model (`&Model`) and push [`Command`]s; the shell applies them.
+//! What is here is UI-only state ([`UiState`]: text being typed, the debug view's zoom).
 
-use super::model::{Command, Model};
+use super::model::{CameraPreset, Command, Model};
 use crate::collide::maps::{BodyMaps, FAR};
 use crate::collide::preview::{map_rgb, MapPicture};
 use crate::collide::Side;
-use crate::params::{CollisionMode, Integrator, SimParams, XPBD_SUBSTEPS_RANGE};
+use crate::params::{CollisionMode, Integrator, SimParams, MAP_SIZE_RANGE, XPBD_SUBSTEPS_RANGE};
 use crate::scene::GarmentSpec;
 use egui::{Color32, ColorImage, Pos2, Rect, TextureHandle, TextureOptions, Vec2};
+use glam::{Vec3, Vec4Swizzles};
 use std::path::PathBuf;
+
+/// Widget id of the map-size field (scripts focus it by this name).
+pub const MAP_SIZE_FIELD: &str = "map-size";
+/// Widget id of the path field that stands in for a file dialog.
+pub const PATH_FIELD: &str = "path-field";
+/// A click lands on a particle when its projection is within this many points.
+const PICK_RADIUS_PT: f32 = 12.0;
 
 /// Which map the debug window shows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,6 +60,59 @@ impl MapKind {
     }
 }
 
+/// What the path field (the file dialog's stand-in) opens or saves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PathPurpose {
+    /// An avatar mesh.
+    Avatar,
+    /// A garment pattern.
+    Garment,
+    /// A scene file to open.
+    OpenScene,
+    /// Where to save the scene.
+    SaveScene,
+}
+
+impl PathPurpose {
+    fn verb(self) -> &'static str {
+        match self {
+            PathPurpose::Avatar => "Open avatar",
+            PathPurpose::Garment => "Open garment",
+            PathPurpose::OpenScene => "Open scene",
+            PathPurpose::SaveScene => "Save scene",
+        }
+    }
+
+    fn command(self, path: PathBuf) -> Command {
+        match self {
+            PathPurpose::Avatar => Command::OpenAvatar(Some(path)),
+            PathPurpose::Garment => Command::OpenGarment(GarmentSpec::Pattern(path)),
+            PathPurpose::OpenScene => Command::OpenScene(path),
+            PathPurpose::SaveScene => Command::SaveScene(path),
+        }
+    }
+}
+
+/// The path field shown when no file dialog could open.
+#[derive(Debug, Clone)]
+pub struct PathPrompt {
+    /// What the path is for.
+    pub purpose: PathPurpose,
+    /// The text typed so far.
+    pub text: String,
+    /// Why the dialog did not open.
+    pub reason: String,
+}
+
+/// A drag that started on a particle.
+#[derive(Debug, Clone, Copy)]
+struct GrabDrag {
+    /// Lane whose image the drag started on.
+    lane: usize,
+    /// Depth of the grab plane along the view direction, metres from the eye.
+    depth_m: f32,
+}
+
 /// UI-only state (not persisted, not part of the model).
 pub struct UiState {
     /// Map shown in the debug window.
@@ -75,10 +138,17 @@ pub struct UiState {
     pub lanes_direct: bool,
     /// Smoothed frames per second.
     pub fps: f64,
-    /// A screenshot was asked for (button, F12 / Ctrl+S, or `TRYON_SCREENSHOT_AFTER_S`).
-    pub screenshot_requested: bool,
     /// Editable copy of the screenshot folder.
     screenshot_dir_text: Option<String>,
+    /// The map-size field's text while it is edited (pixels).
+    map_size_text: Option<String>,
+    /// The map-size slider's exponent while it is dragged (applied on release).
+    map_size_drag: Option<u32>,
+    /// The path field, when a file dialog could not open.
+    pub path_prompt: Option<PathPrompt>,
+    grab: Option<GrabDrag>,
+    /// A field to give keyboard focus to (by its widget name; scripts set it).
+    pub focus_request: Option<String>,
 }
 
 impl Default for UiState {
@@ -96,8 +166,12 @@ impl Default for UiState {
             lane_textures: Vec::new(),
             lanes_direct: false,
             fps: 0.0,
-            screenshot_requested: false,
             screenshot_dir_text: None,
+            map_size_text: None,
+            map_size_drag: None,
+            path_prompt: None,
+            grab: None,
+            focus_request: None,
         }
     }
 }
@@ -126,8 +200,13 @@ pub fn bundled_files() -> Vec<PathBuf> {
     v
 }
 
-/// The command a dropped or picked file means: avatars by mesh extension, garments by .json.
+/// The command a dropped or picked file means: avatars by mesh extension, scenes by
+/// `.scene.json`, garments by .json.
 pub fn command_for_file(path: PathBuf) -> Option<Command> {
+    let name = path.file_name()?.to_str()?.to_ascii_lowercase();
+    if name.ends_with(".scene.json") {
+        return Some(Command::OpenScene(path));
+    }
     let ext = path.extension()?.to_str()?.to_ascii_lowercase();
     match ext.as_str() {
         "glb" | "gltf" | "obj" | "vrm" => Some(Command::OpenAvatar(Some(path))),
@@ -136,45 +215,62 @@ pub fn command_for_file(path: PathBuf) -> Option<Command> {
     }
 }
 
+/// The power of two nearest to `px` (in ratio), within the bakers' range: what the map-size
+/// field makes of a typed value.
+pub fn snap_map_size(px: f64) -> u32 {
+    let (lo, hi) = MAP_SIZE_RANGE;
+    if !px.is_finite() || px <= 0.0 {
+        return lo;
+    }
+    let e = px
+        .log2()
+        .round()
+        .clamp(lo.ilog2() as f64, hi.ilog2() as f64);
+    1u32 << (e as u32)
+}
+
 /// Draws all panels; returns the commands to apply.
-pub fn draw(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState) -> Vec<Command> {
+pub fn draw(ui: &mut egui::Ui, model: &Model, st: &mut UiState) -> Vec<Command> {
     let mut cmds = Vec::new();
-    let shot = ui.input_mut(|i| {
-        i.consume_key(egui::Modifiers::NONE, egui::Key::F12)
-            || i.consume_key(egui::Modifiers::COMMAND, egui::Key::S)
-    });
-    if shot {
-        st.screenshot_requested = true;
-    }
-    // F frames everything (not while typing into a text field)
     let typing = ui.ctx().egui_wants_keyboard_input();
-    if !typing && ui.input_mut(|i| i.consume_key(egui::Modifiers::NONE, egui::Key::F)) {
-        model.frame_camera = true;
-    }
+    ui.input_mut(|i| {
+        if i.consume_key(egui::Modifiers::NONE, egui::Key::F12)
+            || i.consume_key(egui::Modifiers::COMMAND, egui::Key::S)
+        {
+            cmds.push(Command::Screenshot(None));
+        }
+        if i.consume_key(
+            egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+            egui::Key::Z,
+        ) || i.consume_key(egui::Modifiers::COMMAND, egui::Key::Y)
+        {
+            cmds.push(Command::Redo);
+        }
+        if !typing && i.consume_key(egui::Modifiers::COMMAND, egui::Key::Z) {
+            cmds.push(Command::Undo);
+        }
+        // F frames everything (not while typing into a text field)
+        if !typing && i.consume_key(egui::Modifiers::NONE, egui::Key::F) {
+            cmds.push(Command::FrameAll);
+        }
+    });
     egui::Panel::left("controls")
         .resizable(true)
-        .default_size(290.0)
+        .default_size(300.0)
         .show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| controls(ui, model, st, &mut cmds));
         });
-    let ctx = ui.ctx().clone();
-    if model.settings.show_debug {
-        let mut open = true;
-        egui::Window::new("Debug: body maps")
-            .open(&mut open)
-            .default_pos(ctx.content_rect().right_top() + egui::vec2(-470.0, 10.0))
-            .default_size([450.0, 480.0])
-            .show(&ctx, |ui| debug_maps(ui, model, st));
-        model.settings.show_debug = open;
-    }
     if model.settings.show_stats {
-        let mut open = true;
-        egui::Window::new("Stats")
-            .open(&mut open)
-            .default_pos(ctx.content_rect().right_bottom() + egui::vec2(-470.0, -330.0))
-            .default_size([450.0, 300.0])
-            .show(&ctx, |ui| stats(ui, model, st));
-        model.settings.show_stats = open;
+        egui::Panel::bottom("stats")
+            .resizable(true)
+            .default_size(230.0)
+            .show(ui, |ui| stats(ui, model, st));
+    }
+    if model.settings.show_debug {
+        egui::Panel::right("debug maps")
+            .resizable(true)
+            .default_size(360.0)
+            .show(ui, |ui| debug_maps(ui, model, st));
     }
     // the rest is the 3D view: record its rect for the renderer and the camera controls
     egui::CentralPanel::default()
@@ -183,61 +279,230 @@ pub fn draw(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState) -> Vec<Comma
             let rect = ui.max_rect();
             st.view_rect = rect;
             view_images(ui, model, st, rect);
-            let resp = ui.interact(
-                rect,
-                ui.scope_id().with("3d view"),
-                egui::Sense::click_and_drag(),
-            );
-            let d = resp.drag_delta();
-            if resp.dragged_by(egui::PointerButton::Primary) {
-                model.camera.orbit(d.x, d.y);
-            } else if resp.dragged_by(egui::PointerButton::Secondary)
-                || resp.dragged_by(egui::PointerButton::Middle)
-            {
-                model.camera.pan(d.x, d.y, rect.height());
-            }
-            if resp.hovered() {
-                let scroll = ui.input(|i| i.smooth_scroll_delta.y);
-                if scroll != 0.0 {
-                    model.camera.zoom((-scroll * 0.002).exp());
-                }
-            }
-            if resp.double_clicked() {
-                model.frame_camera = true;
-            }
-            if let Some((msg, _)) = &model.error {
-                let mut clear = false;
-                egui::Area::new(egui::Id::unique("error toast"))
-                    .fixed_pos(rect.left_top() + egui::vec2(12.0, 12.0))
-                    .show(&ctx, |ui| {
-                        egui::Frame::popup(ui.style())
-                            .fill(Color32::from_rgb(90, 20, 20))
-                            .show(ui, |ui| {
-                                ui.set_max_width(rect.width() * 0.6);
-                                ui.colored_label(Color32::WHITE, msg);
-                                clear = ui.button("dismiss").clicked();
-                            });
-                    });
-                if clear {
-                    model.error = None;
-                }
-            }
-            if let Some((msg, at)) = &model.info {
-                if at.elapsed().as_secs_f32() < 6.0 {
-                    egui::Area::new(egui::Id::unique("info toast"))
-                        .fixed_pos(rect.center_top() + egui::vec2(-120.0, 12.0))
-                        .show(&ctx, |ui| {
-                            egui::Frame::popup(ui.style())
-                                .fill(Color32::from_rgb(20, 60, 30))
-                                .show(ui, |ui| ui.colored_label(Color32::WHITE, msg));
-                        });
-                    ctx.request_repaint_after(std::time::Duration::from_millis(500));
-                } else {
-                    model.info = None;
-                }
-            }
+            view_input(ui, model, st, rect, &mut cmds);
+            view_overlay(ui, model, st, rect);
+            toasts(ui, model, rect, &mut cmds);
         });
     cmds
+}
+
+/// Camera and cloth manipulation in the 3D view: a left drag that starts on a particle grabs
+/// it (a spring pulls it to the cursor), elsewhere (or with Alt) it orbits; Shift+click pins or
+/// unpins a particle; right/middle drag pans; the wheel zooms; a double click frames all.
+fn view_input(
+    ui: &mut egui::Ui,
+    model: &Model,
+    st: &mut UiState,
+    rect: Rect,
+    cmds: &mut Vec<Command>,
+) {
+    let resp = ui.interact(
+        rect,
+        ui.scope_id().with("3d view"),
+        egui::Sense::click_and_drag(),
+    );
+    let mods = ui.input(|i| i.modifiers);
+    let pointer = resp.interact_pointer_pos().or(resp.hover_pos());
+    if resp.drag_started_by(egui::PointerButton::Primary) && !mods.alt {
+        let at = ui.input(|i| i.pointer.press_origin()).or(pointer);
+        if let Some((lane, i, depth_m)) = at.and_then(|p| pick(model, st, p)) {
+            st.grab = Some(GrabDrag { lane, depth_m });
+            if let Some(t) = pointer.and_then(|p| unproject(model, st, lane, p, depth_m)) {
+                cmds.push(Command::Grab(i, t));
+            }
+        }
+    }
+    let d = resp.drag_delta();
+    if let Some(g) = st.grab {
+        if resp.dragged_by(egui::PointerButton::Primary) {
+            if d != Vec2::ZERO {
+                if let Some(t) = pointer.and_then(|p| unproject(model, st, g.lane, p, g.depth_m)) {
+                    cmds.push(Command::MoveGrab(t));
+                }
+            }
+        } else {
+            st.grab = None;
+            cmds.push(Command::Release);
+        }
+    } else if resp.dragged_by(egui::PointerButton::Primary) {
+        cmds.push(Command::Orbit(d.x, d.y));
+    } else if resp.dragged_by(egui::PointerButton::Secondary)
+        || resp.dragged_by(egui::PointerButton::Middle)
+    {
+        cmds.push(Command::Pan(d.x, d.y, rect.height()));
+    }
+    if resp.clicked() && mods.shift {
+        if let Some((_, i, _)) = pointer.and_then(|p| pick(model, st, p)) {
+            cmds.push(Command::TogglePin(i));
+        }
+    }
+    if resp.hovered() {
+        let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+        if scroll != 0.0 {
+            cmds.push(Command::Zoom((-scroll * 0.002).exp()));
+        }
+    }
+    if resp.double_clicked() && !mods.shift {
+        cmds.push(Command::FrameAll);
+    }
+}
+
+/// The lane whose image contains `p` (points).
+fn lane_at(st: &UiState, p: Pos2) -> Option<usize> {
+    st.lane_rects.iter().position(|r| r.contains(p))
+}
+
+/// Projects a world point into lane `lane`'s image: (screen point, distance from the eye along
+/// the view direction in metres), None behind the camera.
+fn project(model: &Model, st: &UiState, lane: usize, w: Vec3) -> Option<(Pos2, f32)> {
+    let r = st.lane_rects.get(lane)?;
+    let m = model
+        .camera
+        .clip_from_world(r.width() / r.height().max(1.0));
+    let c = m * w.extend(1.0);
+    if c.w <= 1e-6 {
+        return None;
+    }
+    let ndc = c.xy() / c.w;
+    let s = Pos2::new(
+        r.left() + (0.5 + 0.5 * ndc.x) * r.width(),
+        r.top() + (0.5 - 0.5 * ndc.y) * r.height(),
+    );
+    Some((s, c.w))
+}
+
+/// The world point under screen point `p` in lane `lane` at `depth_m` metres from the eye along
+/// the view direction (the plane the grabbed particle moves in).
+fn unproject(model: &Model, st: &UiState, lane: usize, p: Pos2, depth_m: f32) -> Option<Vec3> {
+    let r = st.lane_rects.get(lane)?;
+    let m = model
+        .camera
+        .clip_from_world(r.width() / r.height().max(1.0));
+    let inv = m.inverse();
+    let ndc_x = (p.x - r.left()) / r.width() * 2.0 - 1.0;
+    let ndc_y = 1.0 - (p.y - r.top()) / r.height() * 2.0;
+    let a = inv.project_point3(Vec3::new(ndc_x, ndc_y, 0.0));
+    let b = inv.project_point3(Vec3::new(ndc_x, ndc_y, 1.0));
+    let eye = model.camera.eye();
+    let fwd = (model.camera.target - eye).normalize_or_zero();
+    let dir = (b - a).normalize_or_zero();
+    let along = dir.dot(fwd);
+    if along <= 1e-6 {
+        return None;
+    }
+    let t = (depth_m - (a - eye).dot(fwd)) / along;
+    Some(a + dir * t)
+}
+
+/// The particle under screen point `p`: (lane, particle, its depth in metres from the eye),
+/// the nearest to the camera among those within [`PICK_RADIUS_PT`].
+fn pick(model: &Model, st: &UiState, p: Pos2) -> Option<(usize, usize, f32)> {
+    let lane = lane_at(st, p)?;
+    let l = model.lanes().get(lane)?;
+    let mut best: Option<(usize, f32, f32)> = None;
+    for (i, &w) in l.positions.iter().enumerate() {
+        let Some((s, depth)) = project(model, st, lane, w) else {
+            continue;
+        };
+        let d = s.distance(p);
+        if d > PICK_RADIUS_PT {
+            continue;
+        }
+        // nearest to the camera first, then nearest to the cursor
+        let score = depth + d * 1e-4;
+        if best.is_none_or(|b| score < b.2) {
+            best = Some((i, depth, score));
+        }
+    }
+    best.map(|(i, depth, _)| (lane, i, depth))
+}
+
+/// The screen point of particle `i` in the first lane (scripts hover it), if it is visible.
+pub fn particle_screen_pos(model: &Model, st: &UiState, i: usize) -> Option<Pos2> {
+    let w = *model.lanes().first()?.positions.get(i)?;
+    project(model, st, 0, w).map(|(s, _)| s)
+}
+
+/// Pins (yellow rings) and the grab's spring (a line from the particle to the cursor point)
+/// over the 3D view.
+fn view_overlay(ui: &egui::Ui, model: &Model, st: &UiState, rect: Rect) {
+    let painter = ui.painter_at(rect);
+    for (lane, l) in model.lanes().iter().enumerate() {
+        for &i in &model.pins {
+            if let Some((s, _)) = l
+                .positions
+                .get(i)
+                .and_then(|&w| project(model, st, lane, w))
+            {
+                painter.circle_stroke(s, 5.0, egui::Stroke::new(2.0, Color32::YELLOW));
+                painter.circle_filled(s, 2.0, Color32::YELLOW);
+            }
+        }
+        if let Some(g) = model.grab {
+            let from = l
+                .positions
+                .get(g.particle)
+                .and_then(|&w| project(model, st, lane, w));
+            if let (Some((a, _)), Some((b, _))) = (from, project(model, st, lane, g.target)) {
+                painter.line_segment([a, b], egui::Stroke::new(2.0, Color32::WHITE));
+                painter.circle_filled(a, 4.0, Color32::WHITE);
+                painter.circle_stroke(b, 6.0, egui::Stroke::new(2.0, Color32::WHITE));
+            }
+        }
+    }
+    // what is running, at the top of the view
+    if let Some(text) = progress_text(model) {
+        let galley = painter.layout_no_wrap(text, egui::FontId::proportional(15.0), Color32::WHITE);
+        let at = rect.center_top() + egui::vec2(-0.5 * galley.size().x, 14.0);
+        let bg = Rect::from_min_size(
+            at - egui::vec2(10.0, 6.0),
+            galley.size() + egui::vec2(20.0, 12.0),
+        );
+        painter.rect_filled(bg, 4.0, Color32::from_rgba_unmultiplied(15, 18, 24, 210));
+        painter.galley(at, galley, Color32::WHITE);
+        ui.ctx()
+            .request_repaint_after(std::time::Duration::from_millis(100));
+    }
+}
+
+/// The background job running, or the cloth settling: one line, None when nothing is.
+fn progress_text(model: &Model) -> Option<String> {
+    if let Some((what, t)) = model.busy() {
+        return Some(format!("{what} … {:.1} s", t.as_secs_f32()));
+    }
+    None
+}
+
+/// Error and notice toasts in the 3D view's corners.
+fn toasts(ui: &egui::Ui, model: &Model, rect: Rect, cmds: &mut Vec<Command>) {
+    let ctx = ui.ctx().clone();
+    if let Some((msg, _)) = &model.error {
+        egui::Area::new(egui::Id::unique("error toast"))
+            .fixed_pos(rect.left_top() + egui::vec2(12.0, 12.0))
+            .show(&ctx, |ui| {
+                egui::Frame::popup(ui.style())
+                    .fill(Color32::from_rgb(90, 20, 20))
+                    .show(ui, |ui| {
+                        ui.set_max_width(rect.width() * 0.6);
+                        ui.colored_label(Color32::WHITE, msg);
+                        if ui.button("dismiss").clicked() {
+                            cmds.push(Command::DismissError);
+                        }
+                    });
+            });
+    }
+    if let Some((msg, at)) = &model.info {
+        if at.elapsed().as_secs_f32() < 6.0 {
+            egui::Area::new(egui::Id::unique("info toast"))
+                .fixed_pos(rect.left_bottom() + egui::vec2(12.0, -48.0))
+                .show(&ctx, |ui| {
+                    egui::Frame::popup(ui.style())
+                        .fill(Color32::from_rgb(20, 60, 30))
+                        .show(ui, |ui| ui.colored_label(Color32::WHITE, msg));
+                });
+            ctx.request_repaint_after(std::time::Duration::from_millis(500));
+        }
+    }
 }
 
 /// The simulations' images (shell-rendered textures) and their labels.
@@ -285,7 +550,56 @@ fn view_images(ui: &mut egui::Ui, model: &Model, st: &mut UiState, rect: Rect) {
     }
 }
 
-fn controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds: &mut Vec<Command>) {
+/// Why no file dialog can open here, when that can be told in advance.
+fn dialog_unavailable() -> Option<String> {
+    #[cfg(all(unix, not(target_os = "macos")))]
+    if std::env::var_os("DBUS_SESSION_BUS_ADDRESS").is_none() {
+        return Some(
+            "no file dialog: there is no D-Bus session bus (DBUS_SESSION_BUS_ADDRESS is unset), so \
+             no desktop portal can show one; type the path instead"
+                .into(),
+        );
+    }
+    None
+}
+
+/// Shows a file dialog for `purpose`; when none can open (or it returns at once, as without a
+/// desktop portal) the path field opens instead, saying why.
+fn pick_path(st: &mut UiState, purpose: PathPurpose, cmds: &mut Vec<Command>) {
+    let prompt = |reason: String| PathPrompt {
+        purpose,
+        text: String::new(),
+        reason,
+    };
+    if let Some(reason) = dialog_unavailable() {
+        st.path_prompt = Some(prompt(reason));
+        return;
+    }
+    let t0 = std::time::Instant::now();
+    let d = rfd::FileDialog::new();
+    let picked = match purpose {
+        PathPurpose::Avatar => d.add_filter("avatar", &["glb", "gltf", "obj"]).pick_file(),
+        PathPurpose::Garment => d.add_filter("GarmentCode pattern", &["json"]).pick_file(),
+        PathPurpose::OpenScene => d.add_filter("tryon scene", &["json"]).pick_file(),
+        PathPurpose::SaveScene => d
+            .add_filter("tryon scene", &["json"])
+            .set_file_name("tryon.scene.json")
+            .save_file(),
+    };
+    match picked {
+        Some(p) => cmds.push(purpose.command(p)),
+        None if t0.elapsed() < std::time::Duration::from_millis(300) => {
+            st.path_prompt = Some(prompt(
+                "no file dialog: the desktop portal did not answer (none is running?); type the \
+                 path instead"
+                    .into(),
+            ));
+        }
+        None => {}
+    }
+}
+
+fn controls(ui: &mut egui::Ui, model: &Model, st: &mut UiState, cmds: &mut Vec<Command>) {
     ui.heading("tryon");
     ui.label(
         egui::RichText::new("drag a .glb/.obj avatar or a .json pattern onto the window").weak(),
@@ -293,26 +607,33 @@ fn controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds: &mut V
     ui.separator();
     ui.horizontal(|ui| {
         if ui.button("Open avatar…").clicked() {
-            if let Some(p) = rfd::FileDialog::new()
-                .add_filter("avatar", &["glb", "gltf", "obj"])
-                .pick_file()
-            {
-                cmds.push(Command::OpenAvatar(Some(p)));
-            }
+            pick_path(st, PathPurpose::Avatar, cmds);
         }
         if ui.button("Open garment…").clicked() {
-            if let Some(p) = rfd::FileDialog::new()
-                .add_filter("GarmentCode pattern", &["json"])
-                .pick_file()
-            {
-                cmds.push(Command::OpenGarment(GarmentSpec::Pattern(p)));
-            }
+            pick_path(st, PathPurpose::Garment, cmds);
         }
     });
+    ui.horizontal(|ui| {
+        if ui
+            .button("Open scene…")
+            .on_hover_text("a .scene.json saved here: avatar, garment, parameters, camera, pins")
+            .clicked()
+        {
+            pick_path(st, PathPurpose::OpenScene, cmds);
+        }
+        if ui
+            .button("Save scene…")
+            .on_hover_text("avatar, garment, parameters, camera and pins as JSON; `tryon drape --scene` reads it")
+            .clicked()
+        {
+            pick_path(st, PathPurpose::SaveScene, cmds);
+        }
+    });
+    path_field(ui, st, cmds);
     ui.label(format!("avatar: {}", short(&model.avatar_label)));
     ui.label(format!("garment: {}", short(&model.garment.to_string())));
     egui::CollapsingHeader::new("Bundled files")
-        .default_open(true)
+        .default_open(false)
         .show(ui, |ui| {
             if ui.button("default mannequin").clicked() {
                 cmds.push(Command::OpenAvatar(None));
@@ -348,14 +669,15 @@ fn controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds: &mut V
         if ui.button("Step").clicked() {
             cmds.push(Command::Step);
         }
-        if ui.button("Reset").clicked() {
+        if ui
+            .button("Reset")
+            .on_hover_text("the garment back to its start (pins stay)")
+            .clicked()
+        {
             cmds.push(Command::Reset);
         }
     });
-    let sleeping = model.snapshot.as_ref().is_some_and(|s| s.at_rest) && model.playing;
-    if sleeping {
-        ui.label(egui::RichText::new("at rest: simulation sleeps until something changes").weak());
-    }
+    status_line(ui, model);
     let mut compare = model.settings.compare;
     if ui
         .checkbox(&mut compare, "Comparison mode (discrete | continuous)")
@@ -367,55 +689,242 @@ fn controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds: &mut V
     ui.separator();
     output_controls(ui, model, st, cmds);
     ui.separator();
+    params_controls(ui, model, st, cmds);
+    view_controls(ui, model, cmds);
+}
+
+/// The path field that stands in for a file dialog, with the reason the dialog did not open.
+fn path_field(ui: &mut egui::Ui, st: &mut UiState, cmds: &mut Vec<Command>) {
+    let Some(prompt) = &mut st.path_prompt else {
+        return;
+    };
+    let mut close = false;
+    egui::Frame::group(ui.style()).show(ui, |ui| {
+        ui.label(egui::RichText::new(&prompt.reason).weak());
+        ui.horizontal(|ui| {
+            let resp = ui.add(
+                egui::TextEdit::singleline(&mut prompt.text)
+                    .id(egui::Id::unique(PATH_FIELD))
+                    .hint_text("path to the file")
+                    .desired_width(170.0),
+            );
+            take_focus(st_focus(&mut st.focus_request, PATH_FIELD), &resp);
+            let enter = resp.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+            if (ui.button(prompt.purpose.verb()).clicked() || enter)
+                && !prompt.text.trim().is_empty()
+            {
+                cmds.push(prompt.purpose.command(PathBuf::from(prompt.text.trim())));
+                close = true;
+            }
+            if ui.button("✖").on_hover_text("cancel").clicked() {
+                close = true;
+            }
+        });
+    });
+    if close {
+        st.path_prompt = None;
+    }
+}
+
+/// True once when `name` is the requested focus (and clears the request).
+fn st_focus(request: &mut Option<String>, name: &str) -> bool {
+    if request.as_deref() == Some(name) {
+        *request = None;
+        true
+    } else {
+        false
+    }
+}
+
+fn take_focus(yes: bool, resp: &egui::Response) {
+    if yes {
+        resp.request_focus();
+    }
+}
+
+/// Simulating / settling / at rest / paused, and what runs in the background: always two lines
+/// so the controls below never move.
+fn status_line(ui: &mut egui::Ui, model: &Model) {
+    let lane = model.lanes().first();
+    let n = lane.map(|l| l.positions.len()).unwrap_or(0);
+    let asleep = lane.map(|l| l.asleep).unwrap_or(0);
+    let at_rest = model.snapshot.as_ref().is_some_and(|s| s.at_rest);
+    let state = if !model.playing {
+        "paused".to_string()
+    } else if at_rest {
+        "at rest: the simulation sleeps until something changes".to_string()
+    } else {
+        format!("settling: {asleep} of {n} particles asleep")
+    };
+    ui.horizontal(|ui| {
+        let frac = if at_rest || n == 0 {
+            1.0
+        } else {
+            asleep as f32 / n as f32
+        };
+        ui.add(
+            egui::ProgressBar::new(frac)
+                .desired_width(60.0)
+                .desired_height(10.0),
+        )
+        .on_hover_text("share of the particles asleep (not stepped until touched)");
+        ui.label(egui::RichText::new(state).weak());
+    });
+    ui.horizontal(|ui| match model.busy() {
+        Some((what, t)) => {
+            ui.spinner();
+            ui.label(format!("{what} … {:.1} s", t.as_secs_f32()));
+        }
+        None => {
+            ui.label(egui::RichText::new("no background work").weak());
+        }
+    });
+}
+
+/// One parameter slider with its tooltip: what it does, unit, range, the paper's symbol.
+struct Spec {
+    label: &'static str,
+    unit: &'static str,
+    help: &'static str,
+    symbol: Option<&'static str>,
+}
+
+fn tooltip(s: &Spec, lo: f64, hi: f64) -> String {
+    let sym = s
+        .symbol
+        .map(|x| format!(" (the paper's {x})"))
+        .unwrap_or_default();
+    format!(
+        "{}{sym}\nunit: {}\nslider range: {lo} to {hi}",
+        s.help,
+        if s.unit.is_empty() { "none" } else { s.unit }
+    )
+}
+
+fn slider_f32(
+    ui: &mut egui::Ui,
+    v: &mut f32,
+    range: std::ops::RangeInclusive<f32>,
+    log: bool,
+    s: &Spec,
+) {
+    let (lo, hi) = (*range.start() as f64, *range.end() as f64);
+    let text = if s.unit.is_empty() {
+        s.label.to_string()
+    } else {
+        format!("{} ({})", s.label, s.unit)
+    };
+    ui.add(egui::Slider::new(v, range).logarithmic(log).text(text))
+        .on_hover_text(tooltip(s, lo, hi));
+}
+
+fn params_controls(ui: &mut egui::Ui, model: &Model, st: &mut UiState, cmds: &mut Vec<Command>) {
     let mut p: SimParams = model.settings.params.clone();
+    ui.horizontal(|ui| {
+        let (u, r) = model.undo_redo();
+        if ui
+            .add_enabled(u > 0, egui::Button::new("Undo"))
+            .on_hover_text("undo the last parameter change (Ctrl+Z)")
+            .clicked()
+        {
+            cmds.push(Command::Undo);
+        }
+        if ui
+            .add_enabled(r > 0, egui::Button::new("Redo"))
+            .on_hover_text("redo (Ctrl+Shift+Z or Ctrl+Y)")
+            .clicked()
+        {
+            cmds.push(Command::Redo);
+        }
+        if ui
+            .button("Reset parameters")
+            .on_hover_text("every parameter back to its default (undoable)")
+            .clicked()
+        {
+            cmds.push(Command::ResetParams);
+        }
+    });
     egui::CollapsingHeader::new("Collision")
         .default_open(true)
         .show(ui, |ui| {
             ui.add_enabled_ui(!model.settings.compare, |ui| {
                 ui.horizontal(|ui| {
-                    ui.selectable_value(&mut p.collision, CollisionMode::Continuous, "continuous");
-                    ui.selectable_value(&mut p.collision, CollisionMode::Discrete, "discrete");
+                    ui.selectable_value(&mut p.collision, CollisionMode::Continuous, "continuous")
+                        .on_hover_text("the paper's continuous test: the contact point on the path P'→P (§2.4)");
+                    ui.selectable_value(&mut p.collision, CollisionMode::Discrete, "discrete")
+                        .on_hover_text("Vassilev et al. 2001: a colliding particle goes back to P'");
                 });
             });
             let mut eps_mm = p.epsilon_m * 1000.0;
-            ui.add(egui::Slider::new(&mut eps_mm, 0.0..=30.0).text("ε offset (mm)"));
+            slider_f32(ui, &mut eps_mm, 0.0..=30.0, false, &Spec {
+                label: "ε offset",
+                unit: "mm",
+                help: "the body is pushed out along its normals by this much before baking; cloth rests this far from the skin",
+                symbol: Some("ε"),
+            });
             p.epsilon_m = eps_mm / 1000.0;
-            let mut log2 = (p.map_size.max(64) as f32).log2().round() as u32;
-            ui.add(
-                egui::Slider::new(&mut log2, 6..=12)
-                    .text("map size")
-                    .custom_formatter(|v, _| format!("{}", 1u32 << (v as u32))),
-            );
-            p.map_size = 1 << log2;
-            ui.add(egui::Slider::new(&mut p.friction, 0.0..=1.0).text("friction"));
-            ui.add(egui::Slider::new(&mut p.restitution, 0.0..=1.0).text("restitution"));
-            ui.label(format!("bake: {:.1} ms ({}²)", model.bake_ms, p.map_size));
+            map_size_controls(ui, model, st, &mut p);
+            slider_f32(ui, &mut p.friction, 0.0..=1.0, false, &Spec {
+                label: "friction",
+                unit: "",
+                help: "friction coefficient of the response, Eq. (5): how much sliding along the body is resisted",
+                symbol: Some("C_fric"),
+            });
+            slider_f32(ui, &mut p.restitution, 0.0..=1.0, false, &Spec {
+                label: "restitution",
+                unit: "",
+                help: "restitution coefficient of the response, Eq. (5): 0 stops at the body, 1 bounces back fully",
+                symbol: Some("C_res"),
+            });
         });
     egui::CollapsingHeader::new("Cloth")
         .default_open(true)
         .show(ui, |ui| {
             let mut spacing_mm = p.particle_spacing_m * 1000.0;
-            ui.add(egui::Slider::new(&mut spacing_mm, 2.0..=50.0).text("particle spacing (mm)"));
+            slider_f32(ui, &mut spacing_mm, 2.0..=50.0, false, &Spec {
+                label: "particle spacing",
+                unit: "mm",
+                help: "distance between neighbouring cloth particles (patterns are re-meshed, sheets get a new particle count)",
+                symbol: None,
+            });
             p.particle_spacing_m = spacing_mm / 1000.0;
-            ui.add(
-                egui::Slider::new(&mut p.stretch_stiffness_n_per_m, 1.0..=2000.0)
-                    .logarithmic(true)
-                    .text("stretch (N/m)"),
-            );
-            ui.add(
-                egui::Slider::new(&mut p.bend_stiffness_n_per_m, 0.0..=100.0)
-                    .logarithmic(true)
-                    .text("bend (N/m)"),
-            );
-            ui.add(egui::Slider::new(&mut p.spring_damping_ratio, 0.0..=1.0).text("damping"));
-            ui.add(egui::Slider::new(&mut p.air_drag_per_s, 0.0..=10.0).text("air drag (1/s)"));
-            ui.add(egui::Slider::new(&mut p.gravity_m_per_s2, -20.0..=20.0).text("gravity (m/s²)"));
+            slider_f32(ui, &mut p.stretch_stiffness_n_per_m, 1.0..=2000.0, true, &Spec {
+                label: "stretch",
+                unit: "N/m",
+                help: "stretch spring stiffness (tension only)",
+                symbol: None,
+            });
+            slider_f32(ui, &mut p.bend_stiffness_n_per_m, 0.0..=100.0, true, &Spec {
+                label: "bend",
+                unit: "N/m",
+                help: "bend spring stiffness (compression only)",
+                symbol: None,
+            });
+            slider_f32(ui, &mut p.spring_damping_ratio, 0.0..=1.0, false, &Spec {
+                label: "damping",
+                unit: "of critical",
+                help: "spring damping as a fraction of each spring's critical damping",
+                symbol: None,
+            });
+            slider_f32(ui, &mut p.air_drag_per_s, 0.0..=10.0, false, &Spec {
+                label: "air drag",
+                unit: "1/s",
+                help: "drag on every particle: force = -drag × mass × velocity",
+                symbol: None,
+            });
+            slider_f32(ui, &mut p.gravity_m_per_s2, -20.0..=20.0, false, &Spec {
+                label: "gravity",
+                unit: "m/s²",
+                help: "gravity along -Y",
+                symbol: None,
+            });
             let mut dt_ms = p.max_step_s * 1000.0;
-            ui.add(
-                egui::Slider::new(&mut dt_ms, 0.05..=10.0)
-                    .logarithmic(true)
-                    .text("max time step (ms)"),
-            );
+            slider_f32(ui, &mut dt_ms, 0.05..=10.0, true, &Spec {
+                label: "max time step",
+                unit: "ms",
+                help: "upper bound on the integration step; the step itself comes from the explicit stability bound",
+                symbol: None,
+            });
             p.max_step_s = dt_ms / 1000.0;
             ui.horizontal(|ui| {
                 ui.label("integrator");
@@ -426,74 +935,156 @@ fn controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds: &mut V
                         "XPBD with small steps: same springs and collision, fewer steps",
                     );
             });
-            if p.integrator == Integrator::Xpbd {
+            ui.add_enabled_ui(p.integrator == Integrator::Xpbd, |ui| {
                 let (lo, hi) = XPBD_SUBSTEPS_RANGE;
                 ui.add(
                     egui::Slider::new(&mut p.xpbd_substeps, lo..=hi.min(200))
                         .logarithmic(true)
                         .text("XPBD substeps / frame"),
-                );
-            }
-            let mut sleep_mm_s = p.sleep_speed_m_per_s * 1000.0;
-            ui.add(
-                egui::Slider::new(&mut sleep_mm_s, 0.0..=50.0).text("sleep below (mm/s, 0 = off)"),
-            )
-            .on_hover_text("particles that stay slower than this stop being stepped until touched");
-            p.sleep_speed_m_per_s = sleep_mm_s / 1000.0;
-            if let Some(l) = model.lanes().first() {
-                ui.label(format!(
-                    "step {:.3} ms × {} per frame",
-                    l.last_frame.dt_s * 1000.0,
-                    l.last_frame.substeps
+                )
+                .on_hover_text(format!(
+                    "XPBD substeps per frame, one constraint iteration each (only with XPBD)\nunit: substeps\nslider range: {lo} to {}",
+                    hi.min(200)
                 ));
-                if l.last_frame.asleep > 0 {
-                    ui.label(format!("{} particles asleep", l.last_frame.asleep));
-                }
-            }
+            });
+            let mut sleep_mm_s = p.sleep_speed_m_per_s * 1000.0;
+            slider_f32(ui, &mut sleep_mm_s, 0.0..=50.0, false, &Spec {
+                label: "sleep below",
+                unit: "mm/s",
+                help: "particles that stay slower than this stop being stepped until touched (0 = off)",
+                symbol: None,
+            });
+            p.sleep_speed_m_per_s = sleep_mm_s / 1000.0;
+            let l = model.lanes().first();
+            ui.label(format!(
+                "step {:.3} ms × {} per frame",
+                l.map(|l| l.last_frame.dt_s * 1000.0).unwrap_or(0.0),
+                l.map(|l| l.last_frame.substeps).unwrap_or(0)
+            ));
         });
     if p != model.settings.params {
         cmds.push(Command::SetParams(p));
     }
+}
+
+/// The map size in pixels: a text field that accepts pixels (snapped to a power of two, applied
+/// on Enter or when it loses focus) and a slider over the powers of two that applies on
+/// release, so a drag bakes once.
+fn map_size_controls(ui: &mut egui::Ui, model: &Model, st: &mut UiState, p: &mut SimParams) {
+    let tip = format!(
+        "side of the front and back depth/normal maps, pixels: a power of two from {} to {}; \
+         typed values snap to the nearest. Larger maps are finer and bake longer.",
+        MAP_SIZE_RANGE.0, MAP_SIZE_RANGE.1
+    );
+    ui.horizontal(|ui| {
+        ui.label("map size").on_hover_text(&tip);
+        let shown = st.map_size_drag.map(|e| 1u32 << e).unwrap_or(p.map_size);
+        let text = st.map_size_text.get_or_insert_with(|| shown.to_string());
+        let resp = ui
+            .add(
+                egui::TextEdit::singleline(text)
+                    .id(egui::Id::unique(MAP_SIZE_FIELD))
+                    .desired_width(52.0),
+            )
+            .on_hover_text(&tip);
+        take_focus(st_focus(&mut st.focus_request, MAP_SIZE_FIELD), &resp);
+        if resp.lost_focus() {
+            if let Ok(v) = text.trim().parse::<f64>() {
+                p.map_size = snap_map_size(v);
+            }
+            st.map_size_text = None;
+        } else if !resp.has_focus() {
+            st.map_size_text = None;
+        }
+        ui.label("px");
+        let mut e = st
+            .map_size_drag
+            .unwrap_or_else(|| p.map_size.max(64).ilog2());
+        let s = ui
+            .add(
+                egui::Slider::new(&mut e, 6..=12)
+                    .show_value(false)
+                    .custom_formatter(|v, _| format!("{}", 1u32 << (v as u32))),
+            )
+            .on_hover_text(&tip);
+        if s.dragged() {
+            st.map_size_drag = Some(e);
+            st.map_size_text = None;
+        } else if s.drag_stopped() || s.changed() {
+            st.map_size_drag = None;
+            p.map_size = 1 << e;
+        } else {
+            st.map_size_drag = None;
+        }
+    });
+    let baked = model.baked_map_size();
+    let last = match baked {
+        Some(s) => format!("last bake {:.0} ms ({s}² px)", model.bake_ms),
+        None => "not baked yet".into(),
+    };
+    ui.label(egui::RichText::new(last).weak());
+}
+
+fn view_controls(ui: &mut egui::Ui, model: &Model, cmds: &mut Vec<Command>) {
     egui::CollapsingHeader::new("View")
         .default_open(true)
         .show(ui, |ui| {
-            let r = &mut model.settings.render;
-            ui.checkbox(&mut r.avatar, "avatar");
-            ui.checkbox(&mut r.cloth, "cloth");
-            ui.checkbox(&mut r.wireframe, "wireframe");
-            ui.checkbox(&mut r.particles, "particles (colliding in red)");
-            ui.checkbox(&mut r.grid, "ground grid");
-            ui.checkbox(&mut model.settings.msaa, "4× MSAA");
-            ui.horizontal(|ui| {
-                ui.checkbox(&mut model.settings.show_debug, "debug maps");
-                ui.checkbox(&mut model.settings.show_stats, "stats");
+            let mut s = model.settings.clone();
+            let r = &mut s.render;
+            ui.horizontal_wrapped(|ui| {
+                ui.checkbox(&mut r.avatar, "avatar");
+                ui.checkbox(&mut r.cloth, "cloth");
+                ui.checkbox(&mut r.wireframe, "wireframe");
+                ui.checkbox(&mut r.particles, "particles (colliding red)");
+                ui.checkbox(&mut r.grid, "ground grid");
+                ui.checkbox(&mut s.msaa, "4× MSAA")
+                    .on_hover_text("smoother edges; slow on software rasterisers");
+                ui.checkbox(&mut s.show_debug, "debug maps panel");
+                ui.checkbox(&mut s.show_stats, "stats panel");
             });
-            if ui.button("Frame all (F)").clicked() {
-                model.frame_camera = true;
+            if s != model.settings {
+                cmds.push(Command::SetView(Box::new(s)));
             }
-            ui.label(egui::RichText::new("drag: orbit · right/middle drag: pan · wheel: zoom · F: frame all · F12: screenshot").weak());
+            ui.horizontal_wrapped(|ui| {
+                for p in CameraPreset::ALL {
+                    if ui.button(p.name()).clicked() {
+                        cmds.push(Command::CameraPreset(p));
+                    }
+                }
+                let mut spin = model.turntable;
+                if ui.checkbox(&mut spin, "turntable").changed() {
+                    cmds.push(Command::Turntable(spin));
+                }
+            });
+            ui.horizontal(|ui| {
+                if ui.button("Frame all (F)").clicked() {
+                    cmds.push(Command::FrameAll);
+                }
+                if ui
+                    .add_enabled(!model.pins.is_empty(), egui::Button::new("Clear pins"))
+                    .clicked()
+                {
+                    cmds.push(Command::ClearPins);
+                }
+            });
+            ui.label(egui::RichText::new(
+                "drag cloth: grab · Shift+click cloth: pin/unpin · drag elsewhere (or Alt+drag): orbit · right/middle drag: pan · wheel: zoom · F: frame all · F12: screenshot · Ctrl+Z: undo",
+            ).weak());
         });
 }
 
 /// Screenshot and export controls.
-fn output_controls(
-    ui: &mut egui::Ui,
-    model: &mut Model,
-    st: &mut UiState,
-    cmds: &mut Vec<Command>,
-) {
+fn output_controls(ui: &mut egui::Ui, model: &Model, st: &mut UiState, cmds: &mut Vec<Command>) {
+    let mut s = model.settings.clone();
     ui.horizontal(|ui| {
         if ui
             .button("Screenshot")
             .on_hover_text("F12 or Ctrl+S; saved as PNG in the folder below")
             .clicked()
         {
-            st.screenshot_requested = true;
+            cmds.push(Command::Screenshot(None));
         }
-        ui.checkbox(
-            &mut model.settings.screenshot_panels,
-            "whole window (debug maps)",
-        );
+        ui.checkbox(&mut s.screenshot_panels, "whole window (panels)");
     });
     ui.horizontal(|ui| {
         ui.label("folder");
@@ -504,23 +1095,27 @@ fn output_controls(
         if resp.lost_focus() || resp.changed() {
             let t = text.trim();
             if !t.is_empty() {
-                model.settings.screenshot_dir = PathBuf::from(t);
+                s.screenshot_dir = PathBuf::from(t);
             }
         }
         if ui
             .button("…")
             .on_hover_text("choose the screenshot folder")
             .clicked()
+            && dialog_unavailable().is_none()
         {
             if let Some(dir) = rfd::FileDialog::new()
                 .set_directory(&model.settings.screenshot_dir)
                 .pick_folder()
             {
                 st.screenshot_dir_text = Some(dir.display().to_string());
-                model.settings.screenshot_dir = dir;
+                s.screenshot_dir = dir;
             }
         }
     });
+    if s != model.settings {
+        cmds.push(Command::SetView(Box::new(s)));
+    }
     ui.horizontal(|ui| {
         if ui
             .button("Export garment…")
@@ -528,6 +1123,11 @@ fn output_controls(
             .clicked()
         {
             let default_name = format!("tryon-garment-{}.glb", super::picture::timestamp());
+            let fallback = model.settings.screenshot_dir.join(&default_name);
+            if dialog_unavailable().is_some() {
+                cmds.push(Command::Export(fallback));
+                return;
+            }
             let t0 = std::time::Instant::now();
             let picked = rfd::FileDialog::new()
                 .add_filter("binary glTF", &["glb"])
@@ -537,9 +1137,9 @@ fn output_controls(
             match picked {
                 Some(p) => cmds.push(Command::Export(p)),
                 // no dialog could open (no portal): it returns at once; use the default path
-                None if t0.elapsed() < std::time::Duration::from_millis(300) => cmds.push(
-                    Command::Export(model.settings.screenshot_dir.join(default_name)),
-                ),
+                None if t0.elapsed() < std::time::Duration::from_millis(300) => {
+                    cmds.push(Command::Export(fallback))
+                }
                 None => {}
             }
         }
@@ -570,8 +1170,15 @@ fn map_image(maps: &BodyMaps, kind: MapKind) -> ColorImage {
     ColorImage::new([m as usize, m as usize], px)
 }
 
+/// Colours of the particle overlay on the maps, by state.
+const DOT_FREE: Color32 = Color32::from_rgba_premultiplied(84, 140, 178, 140);
+const DOT_CONTACT: Color32 = Color32::from_rgb(255, 40, 30);
+const DOT_PINNED: Color32 = Color32::YELLOW;
+const DOT_GRABBED: Color32 = Color32::WHITE;
+
 fn debug_maps(ui: &mut egui::Ui, model: &Model, st: &mut UiState) {
-    let Some(maps) = &model.maps else {
+    ui.strong("Debug: body maps");
+    let Some(maps) = model.maps.as_deref() else {
         ui.label("no maps baked");
         return;
     };
@@ -587,7 +1194,7 @@ fn debug_maps(ui: &mut egui::Ui, model: &Model, st: &mut UiState) {
             .collect();
         st.textures_revision = model.maps_revision;
     }
-    ui.horizontal(|ui| {
+    ui.horizontal_wrapped(|ui| {
         for k in MapKind::ALL {
             ui.selectable_value(&mut st.map, k, k.name());
         }
@@ -603,6 +1210,20 @@ fn debug_maps(ui: &mut egui::Ui, model: &Model, st: &mut UiState) {
             st.pan = Vec2::ZERO;
         }
     });
+    ui.horizontal_wrapped(|ui| {
+        for (c, what) in [
+            (DOT_FREE, "free"),
+            (DOT_CONTACT, "in contact"),
+            (DOT_PINNED, "pinned"),
+            (DOT_GRABBED, "grabbed"),
+        ] {
+            let (r, _) = ui.allocate_exact_size(Vec2::splat(10.0), egui::Sense::hover());
+            ui.painter().circle_filled(r.center(), 4.0, c);
+            ui.label(egui::RichText::new(what).small());
+        }
+    })
+    .response
+    .on_hover_text("only the particles nearer this map's camera (front or back) are shown");
     let Some((_, tex)) = st.textures.iter().find(|(k, _)| *k == st.map) else {
         return;
     };
@@ -635,7 +1256,7 @@ fn debug_maps(ui: &mut egui::Ui, model: &Model, st: &mut UiState) {
     );
     let painter = ui.painter_at(rect);
     painter.image(tex.id(), rect, uv, Color32::WHITE);
-    // cloth particles projected into this map's image space
+    // the cloth particles that belong to this map (nearer its camera), by state
     let n = maps.size as f32;
     let to_screen = |ix: f32, iy: f32| -> Pos2 {
         let u = ix / n;
@@ -648,18 +1269,27 @@ fn debug_maps(ui: &mut egui::Ui, model: &Model, st: &mut UiState) {
     if let Some(lane) = model.main_lane() {
         let side = st.map.side();
         let r = (1.0 + 0.3 * st.zoom).min(4.0);
+        let grabbed = model.grab.map(|g| g.particle);
         for (i, p) in lane.positions.iter().enumerate() {
             let q = maps.frame.to_side_image(*p, side, maps.size);
-            let s = to_screen(q.x, q.y);
-            if rect.contains(s) {
-                let hit = lane.in_contact.get(i).copied().unwrap_or(false);
-                let col = if hit {
-                    Color32::from_rgb(255, 40, 30)
-                } else {
-                    Color32::from_rgba_unmultiplied(120, 200, 255, 140)
-                };
-                painter.circle_filled(s, if hit { r * 1.4 } else { r }, col);
+            // normalised depths from the two cameras add up to one: nearer this one below 0.5
+            if q.z > 0.5 {
+                continue;
             }
+            let s = to_screen(q.x, q.y);
+            if !rect.contains(s) {
+                continue;
+            }
+            let (col, rad) = if grabbed == Some(i) {
+                (DOT_GRABBED, r * 2.0)
+            } else if lane.pinned.get(i).copied().unwrap_or(false) {
+                (DOT_PINNED, r * 1.6)
+            } else if lane.in_contact.get(i).copied().unwrap_or(false) {
+                (DOT_CONTACT, r * 1.3)
+            } else {
+                (DOT_FREE, r)
+            };
+            painter.circle_filled(s, rad, col);
         }
     }
     // hover read-out
@@ -685,6 +1315,11 @@ fn debug_maps(ui: &mut egui::Ui, model: &Model, st: &mut UiState) {
     }));
 }
 
+/// A column header with its explanation on hover.
+fn header(ui: &mut egui::Ui, h: &str, tip: &str) {
+    ui.label(egui::RichText::new(h).strong()).on_hover_text(tip);
+}
+
 fn stats(ui: &mut egui::Ui, model: &Model, st: &UiState) {
     let last = model.history.back().copied().unwrap_or_default();
     let state = match &model.snapshot {
@@ -692,87 +1327,93 @@ fn stats(ui: &mut egui::Ui, model: &Model, st: &UiState) {
         _ if model.playing => "simulating",
         _ => "paused",
     };
-    egui::Grid::new("stats grid").num_columns(4).show(ui, |ui| {
-        ui.label("UI fps");
-        ui.label(format!("{:.1}", st.fps));
-        ui.label("particles");
-        ui.label(format!("{}", model.particles));
-        ui.end_row();
-        ui.label("bake");
-        ui.label(format!("{:.1} ms", model.bake_ms));
-        ui.label("simulation");
-        ui.label(state);
-        ui.end_row();
-        ui.label("collision");
-        ui.label(format!("{:.2} ms", last.collision_ms));
-        ui.label("cloth");
-        ui.label(format!("{:.2} ms", last.cloth_ms));
-        ui.end_row();
-        ui.label("render");
-        ui.label(format!("{:.2} ms", last.render_ms));
-        ui.label("sim frame");
-        ui.label(format!("{:.0} ms wall", last.frame_ms));
-        ui.end_row();
-    });
-    ui.separator();
-    egui::Grid::new("lane grid")
-        .num_columns(8)
-        .striped(true)
-        .show(ui, |ui| {
-            for h in [
-                "method",
-                "sim time",
-                "contacts",
-                "inside (maps)",
-                "penetrating",
-                "contact std",
-                "ms/step",
-                "max speed",
-            ] {
-                ui.label(egui::RichText::new(h).strong());
-            }
-            ui.end_row();
-            for l in model.lanes() {
-                let acc = l.accuracy.as_ref();
-                ui.label(l.mode.name());
-                ui.label(format!("{:.2} s", l.time_s));
-                ui.label(format!("{}", l.last_frame.particles_in_contact));
-                ui.label(format!("{}", l.penetrations));
-                ui.label(
-                    acc.map(|a| format!("{}", a.penetrating_particles))
-                        .unwrap_or_else(|| "…".into()),
-                );
-                ui.label(
-                    acc.map(|a| format!("{:.3} mm", a.contact_distance_mm.std))
-                        .unwrap_or_else(|| "…".into()),
-                );
-                ui.label(format!("{:.2}", l.ms_per_step));
-                ui.label(format!("{:.3} m/s", l.max_speed));
+    ui.horizontal_top(|ui| {
+        ui.vertical(|ui| {
+            egui::Grid::new("stats grid").num_columns(4).show(ui, |ui| {
+                header(ui, "UI fps", "window redraws per second over the last two seconds");
+                ui.label(format!("{:.1}", st.fps));
+                header(ui, "particles", "cloth particles of the garment");
+                ui.label(format!("{}", model.particles));
                 ui.end_row();
-            }
+                header(ui, "last bake", "GPU time of the last finished bake of the four maps");
+                ui.label(format!("{:.1} ms", model.bake_ms));
+                header(ui, "simulation", "what the simulation thread is doing");
+                ui.label(state);
+                ui.end_row();
+                header(ui, "collision", "collision detection + response in the last simulated frame (all steps)");
+                ui.label(format!("{:.2} ms", last.collision_ms));
+                header(ui, "cloth", "spring forces + integration in the last simulated frame (all steps)");
+                ui.label(format!("{:.2} ms", last.cloth_ms));
+                ui.end_row();
+                header(ui, "redraw", "wall time of the last redraw (input, UI, scene, panels, present)");
+                ui.label(format!("{:.1} ms", last.render_ms));
+                header(ui, "sim frame", "wall time between two simulated frames");
+                ui.label(format!("{:.0} ms wall", last.frame_ms));
+                ui.end_row();
+            });
+            ui.separator();
+            egui::Grid::new("lane grid")
+                .num_columns(8)
+                .striped(true)
+                .show(ui, |ui| {
+                    for (h, tip) in [
+                        ("method", "collision method of this simulation"),
+                        ("sim time", "simulated seconds since the start"),
+                        ("contacts", "particles touching the body at the end of the last frame"),
+                        ("inside (maps)", "particles inside the ε-offset body by the maps' point test (§2.4)"),
+                        ("penetrating", "particles inside the body mesh by the exact winding-number test (refreshed about once a second)"),
+                        ("contact std", "standard deviation of the distance to the body over particles within 2ε: small is a smooth drape"),
+                        ("ms/step", "wall milliseconds per integration step (collision + cloth)"),
+                        ("max speed", "fastest particle, metres per second"),
+                    ] {
+                        header(ui, h, tip);
+                    }
+                    ui.end_row();
+                    for l in model.lanes() {
+                        let acc = l.accuracy.as_ref();
+                        ui.label(l.mode.name());
+                        ui.label(format!("{:.2} s", l.time_s));
+                        ui.label(format!("{}", l.last_frame.particles_in_contact));
+                        ui.label(format!("{}", l.penetrations));
+                        ui.label(
+                            acc.map(|a| format!("{}", a.penetrating_particles))
+                                .unwrap_or_else(|| "…".into()),
+                        );
+                        ui.label(
+                            acc.map(|a| format!("{:.3} mm", a.contact_distance_mm.std))
+                                .unwrap_or_else(|| "…".into()),
+                        );
+                        ui.label(format!("{:.2}", l.ms_per_step));
+                        ui.label(format!("{:.3} m/s", l.max_speed));
+                        ui.end_row();
+                    }
+                });
         });
-    let series = |f: fn(&super::model::FrameSample) -> f64| -> egui_plot::PlotPoints<'static> {
-        model
-            .history
-            .iter()
-            .enumerate()
-            .map(|(i, s)| [i as f64, f(s)])
-            .collect::<Vec<_>>()
-            .into()
-    };
-    egui_plot::Plot::new("timings")
-        .legend(egui_plot::Legend::default())
-        .allow_scroll(false)
-        .allow_zoom(false)
-        .allow_drag(false)
-        .include_y(0.0)
-        .y_axis_label("ms")
-        .show(ui, |plot| {
-            plot.line(egui_plot::Line::new(
-                "collision",
-                series(|s| s.collision_ms),
-            ));
-            plot.line(egui_plot::Line::new("cloth", series(|s| s.cloth_ms)));
-            plot.line(egui_plot::Line::new("render", series(|s| s.render_ms)));
-        });
+        let series = |f: fn(&super::model::FrameSample) -> f64| -> egui_plot::PlotPoints<'static> {
+            model
+                .history
+                .iter()
+                .enumerate()
+                .map(|(i, s)| [i as f64, f(s)])
+                .collect::<Vec<_>>()
+                .into()
+        };
+        egui_plot::Plot::new("timings")
+            .width(ui.available_width().max(200.0))
+            .height(ui.available_height().max(120.0))
+            .legend(egui_plot::Legend::default())
+            .allow_scroll(false)
+            .allow_zoom(false)
+            .allow_drag(false)
+            .include_y(0.0)
+            .y_axis_label("ms")
+            .show(ui, |plot| {
+                plot.line(egui_plot::Line::new(
+                    "collision",
+                    series(|s| s.collision_ms),
+                ));
+                plot.line(egui_plot::Line::new("cloth", series(|s| s.cloth_ms)));
+                plot.line(egui_plot::Line::new("redraw", series(|s| s.render_ms)));
+            });
+    });
 }

@@ -7,6 +7,7 @@
 //! channel, so an idle viewer uses no CPU. Exact accuracy figures ([`report::measure`]) are
 //! refreshed about once a second of wall time, and once more when the cloth comes to rest.
 
+use super::model::Grab;
 use crate::cloth::Cloth;
 use crate::collide::maps::BodyMaps;
 use crate::mesh::exact::ExactBody;
@@ -25,6 +26,9 @@ use std::time::{Duration, Instant};
 pub const MEASURE_EVERY: Duration = Duration::from_secs(1);
 /// The worker never simulates faster than this many frames per wall-clock second.
 pub const MAX_FRAMES_PER_S: f64 = 60.0;
+/// The grab's spring: the held particle closes this fraction of its distance to the cursor
+/// per second (`1 - exp(-rate t)`), about 95 % in a tenth of a second.
+pub const GRAB_RATE_PER_S: f32 = 30.0;
 
 /// Everything a new scene needs; the worker clones the cloth once per lane.
 pub struct SceneInput {
@@ -32,8 +36,8 @@ pub struct SceneInput {
     pub cloth: Cloth,
     /// Seam welding hook (patterns only).
     pub weld: Option<WeldFn>,
-    /// Baked maps for the body.
-    pub maps: BodyMaps,
+    /// Baked maps for the body (shared with the UI).
+    pub maps: Arc<BodyMaps>,
     /// Parameters (the lanes override the collision mode in comparison mode).
     pub params: SimParams,
     /// The body, for the exact accuracy measurements.
@@ -47,7 +51,12 @@ pub enum WorkerCmd {
     /// New parameters for every lane (the lanes keep their collision mode in comparison mode).
     Params(SimParams),
     /// Freshly baked maps for every lane.
-    Maps(Box<BodyMaps>),
+    Maps(Arc<BodyMaps>),
+    /// Drag a particle towards a point with a spring (the same particle in every lane), or
+    /// let go.
+    Grab(Option<Grab>),
+    /// The particles pinned by hand (they stay pinned through parameter changes and resets).
+    Pins(Vec<usize>),
     /// Comparison mode on (Discrete left, Continuous right) or off; the lanes restart.
     Compare(bool),
     /// Simulate continuously.
@@ -91,6 +100,10 @@ pub struct LaneSnapshot {
     pub max_speed: f32,
     /// Kinetic energy, joules.
     pub kinetic_j: f64,
+    /// Pinned particles (the garment's and the hand-made ones).
+    pub pinned: Vec<bool>,
+    /// Particles asleep at the end of the last frame.
+    pub asleep: usize,
 }
 
 /// The latest state of every lane.
@@ -176,6 +189,8 @@ impl Drop for SimWorker {
 
 struct Lane {
     sim: Simulation,
+    /// The garment's own pins (hand-made pins are added to these).
+    base_pinned: Vec<bool>,
     mode: CollisionMode,
     last: FrameStats,
     penetrations: usize,
@@ -201,6 +216,10 @@ struct Worker {
     commands: u64,
     last_measure: Instant,
     next_frame: Instant,
+    grab: Option<Grab>,
+    pins: Vec<usize>,
+    /// A grab moved while paused: simulate one frame.
+    step_pending: bool,
 }
 
 impl Worker {
@@ -226,6 +245,9 @@ impl Worker {
             commands: 0,
             last_measure: Instant::now(),
             next_frame: Instant::now(),
+            grab: None,
+            pins: Vec::new(),
+            step_pending: false,
         }
     }
 
@@ -263,7 +285,7 @@ impl Worker {
                     self.commands += 1;
                     let step_once = matches!(c, WorkerCmd::Step);
                     self.apply(c);
-                    if step_once {
+                    if step_once || std::mem::take(&mut self.step_pending) {
                         self.frame();
                     }
                     self.publish();
@@ -301,9 +323,10 @@ impl Worker {
                 collision: mode,
                 ..s.params.clone()
             };
-            let mut sim = Simulation::new(s.cloth.clone(), s.maps.clone(), params);
+            let mut sim = Simulation::new(s.cloth.clone(), (*s.maps).clone(), params);
             sim.weld = s.weld;
             self.lanes.push(Lane {
+                base_pinned: s.cloth.pinned.clone(),
                 sim,
                 mode,
                 last: FrameStats::default(),
@@ -312,8 +335,49 @@ impl Worker {
                 rest: RestTracker::default(),
             });
         }
+        self.apply_pins();
         self.restart_rest();
         self.scene_revision += 1;
+    }
+
+    /// Pins every lane's particles: the garment's own pins and the hand-made ones (and the
+    /// grabbed particle, which the grab moves).
+    fn apply_pins(&mut self) {
+        let grabbed = self.grab.map(|g| g.particle);
+        for l in &mut self.lanes {
+            let c = &mut l.sim.cloth;
+            if l.base_pinned.len() != c.len() {
+                continue;
+            }
+            c.pinned.copy_from_slice(&l.base_pinned);
+            for &i in self.pins.iter().chain(grabbed.as_ref()) {
+                if let Some(p) = c.pinned.get_mut(i) {
+                    *p = true;
+                    c.vel[i] = Vec3::ZERO;
+                }
+            }
+            l.sim.wake();
+        }
+    }
+
+    /// Moves the grabbed particle of every lane towards the target by a critically damped
+    /// spring of rate [`GRAB_RATE_PER_S`] over one frame; the cloth follows through its springs.
+    fn pull_grab(&mut self) {
+        let Some(g) = self.grab else { return };
+        for l in &mut self.lanes {
+            let dt = l.sim.params().frame_dt_s;
+            let c = &mut l.sim.cloth;
+            let Some(&p) = c.pos.get(g.particle) else {
+                continue;
+            };
+            let next = p + (g.target - p) * (1.0 - (-GRAB_RATE_PER_S * dt).exp());
+            c.prev[g.particle] = p;
+            c.pos[g.particle] = next;
+            // the particle is pinned while held: no velocity of its own, its neighbours move
+            c.vel[g.particle] = Vec3::ZERO;
+            l.sim.wake();
+        }
+        self.restart_rest();
     }
 
     fn restart_rest(&mut self) {
@@ -363,8 +427,25 @@ impl Worker {
                     l.sim.set_maps((*m).clone());
                 }
                 if let Some(s) = &mut self.scene {
-                    s.maps = *m;
+                    s.maps = m;
                 }
+                self.restart_rest();
+            }
+            WorkerCmd::Grab(g) => {
+                let released = self.grab.map(|old| old.particle);
+                self.grab = g;
+                if g.map(|g| g.particle) != released {
+                    self.apply_pins();
+                }
+                self.restart_rest();
+                if !self.playing {
+                    // dragging a paused cloth moves it: one frame per move
+                    self.step_pending = g.is_some();
+                }
+            }
+            WorkerCmd::Pins(p) => {
+                self.pins = p;
+                self.apply_pins();
                 self.restart_rest();
             }
             WorkerCmd::Compare(on) => {
@@ -389,6 +470,7 @@ impl Worker {
                     l.last = FrameStats::default();
                     l.accuracy = None;
                 }
+                self.apply_pins();
                 self.restart_rest();
                 self.scene_revision += 1;
             }
@@ -401,6 +483,7 @@ impl Worker {
         if self.lanes.is_empty() {
             return;
         }
+        self.pull_grab();
         fn one(l: &mut Lane) {
             l.last = l.sim.step_frame();
             l.penetrations = crate::app::model::count_inside(l.sim.maps(), &l.sim.cloth.pos);
@@ -486,6 +569,8 @@ impl Worker {
                     ms_per_step: (l.last.collision_ms + l.last.cloth_ms) / steps,
                     max_speed: c.max_speed(),
                     kinetic_j: c.kinetic_energy(),
+                    pinned: c.pinned.clone(),
+                    asleep: l.sim.sleeping_particles(),
                 }
             })
             .collect();

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 use tryon::mesh::exact::ExactBody;
 use tryon::report::{self, AvatarInfo, DrapeReport, GarmentInfo, GuardInfo, ParamInfo, Timing};
-use tryon::scene::Scene;
+use tryon::scene::{Scene, SceneFile};
 use tryon::sim::Simulation;
 
 /// A particle faster than this (metres per second) means the simulation has gone wrong.
@@ -31,18 +31,32 @@ pub struct DrapeArgs {
     /// Render the draped scene offscreen to this PNG (1280x960).
     #[arg(long)]
     screenshot: Option<PathBuf>,
+    /// A scene saved by the viewer (avatar, garment, parameters, pins); the other flags
+    /// override what it says.
+    #[arg(long = "scene", value_name = "FILE")]
+    scene_file: Option<PathBuf>,
 }
 
 /// Runs `tryon drape`.
 pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
     let wall = Instant::now();
-    let params = a.scene.sim_params()?;
-    let scene = Scene::load(
-        &a.scene.avatar_path(),
-        &a.scene.units,
-        &a.scene.garment_spec()?,
-        &params,
-    )?;
+    let file = a.scene_file.as_deref().map(SceneFile::load).transpose()?;
+    let params = match &file {
+        Some(f) => a.scene.sim_params_over(f.params.clone())?,
+        None => a.scene.sim_params()?,
+    };
+    let (avatar, garment) = match (&file, &a.scene.avatar, &a.scene.garment) {
+        (Some(f), None, None) => (
+            f.avatar_path(),
+            f.garment_spec().map_err(anyhow::Error::msg)?,
+        ),
+        (Some(f), None, Some(_)) => (f.avatar_path(), a.scene.garment_spec()?),
+        _ => (a.scene.avatar_path(), a.scene.garment_spec()?),
+    };
+    let mut scene = Scene::load(&avatar, &a.scene.units, &garment, &params)?;
+    if let Some(f) = file.as_ref().filter(|_| a.scene.garment.is_none()) {
+        f.apply_pins(&mut scene.cloth)?;
+    }
     let t = Instant::now();
     let maps = tryon::bake::bake_cpu(&scene.body, params.epsilon_m, params.map_size)?;
     let bake_ms = t.elapsed().as_secs_f64() * 1e3;

@@ -49,6 +49,11 @@ pub struct SceneArgs {
 impl SceneArgs {
     /// The parameters: defaults, then `--params`, then the flags; validated.
     pub fn sim_params(&self) -> anyhow::Result<SimParams> {
+        self.sim_params_over(SimParams::default())
+    }
+
+    /// The parameters: `base` (a scene file's), then `--params`, then the flags; validated.
+    pub fn sim_params_over(&self, base: SimParams) -> anyhow::Result<SimParams> {
         let mut p = match &self.params {
             Some(path) => {
                 let text = std::fs::read_to_string(path).map_err(|e| {
@@ -57,7 +62,7 @@ impl SceneArgs {
                 serde_json::from_str(&text)
                     .map_err(|e| anyhow::anyhow!("parameters file {}: {e}", path.display()))?
             }
-            None => SimParams::default(),
+            None => base,
         };
         if let Some(c) = self.collision {
             p.collision = c;

@@ -6,14 +6,28 @@ use crate::mesh::Aabb;
 use crate::params::SimParams;
 use glam::Vec3;
 
+/// Side of the square sheet over `body`, metres: 1.5 × the larger horizontal extent of its
+/// ε-offset box.
+pub fn sheet_side_m(body: &Aabb, params: &SimParams) -> f32 {
+    let size = body.padded(params.epsilon_m).size();
+    1.5 * size.x.max(size.z).max(1e-3)
+}
+
+/// The particle count of a sheet over `body` whose particles lie `spacing_m` metres apart (the
+/// viewer's spacing slider on `sheet:N`).
+pub fn sheet_particles_for_spacing(body: &Aabb, spacing_m: f32, params: &SimParams) -> usize {
+    let g = (sheet_side_m(body, params) / spacing_m.max(1e-4)).round() as usize + 1;
+    g.max(2) * g.max(2)
+}
+
 /// A square sheet of about `particles` particles, horizontal, centred over `body` and a little
 /// above the top of its ε-offset surface (`params.epsilon_m`), of side 1.5 × its larger
 /// horizontal extent so that it covers it.
 pub fn sheet_cloth(body: &Aabb, particles: usize, params: &SimParams) -> Cloth {
+    let side = sheet_side_m(body, params);
     let body = &body.padded(params.epsilon_m);
     let g = ((particles as f64).sqrt().round() as usize).max(2);
     let size = body.size();
-    let side = 1.5 * size.x.max(size.z).max(1e-3);
     let spacing = side / (g - 1) as f32;
     let c = body.center();
     let y = body.max.y + 0.02 * size.y.max(0.05) + spacing;
