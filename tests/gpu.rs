@@ -350,25 +350,12 @@ fn have(cmd: &str) -> bool {
         .is_ok_and(|s| s.success())
 }
 
-/// Starts the real viewer on a virtual X display, lets it drape, screenshots the screen and
-/// checks the picture has content (not blank, cloth-coloured pixels present). Set
-/// `TRYON_UPDATE_SCREENSHOT=1` to also copy the screenshot to docs/screenshot-viewer.png.
-#[test]
-fn app_runs_under_xvfb() {
+/// Starts Xvfb on a display number free for this test process (`offset` tells two tests of
+/// one process apart) and waits for its socket; returns the server and the display name.
+fn start_xvfb(offset: u32) -> (std::process::Child, String) {
     use std::process::{Command, Stdio};
-    if !have("Xvfb") || !have("import") {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI is set but Xvfb / ImageMagick `import` are not installed"
-        );
-        eprintln!("NOTICE: skipping the app test: install xvfb xauth imagemagick");
-        return;
-    }
-    if test_gpu().is_none() {
-        return;
-    }
-    let display = format!(":{}", 90 + std::process::id() % 400);
-    let mut xvfb = Command::new("Xvfb")
+    let display = format!(":{}", 90 + (std::process::id() % 400) * 2 + offset);
+    let xvfb = Command::new("Xvfb")
         .args([
             display.as_str(),
             "-screen",
@@ -388,6 +375,35 @@ fn app_runs_under_xvfb() {
         }
         std::thread::sleep(std::time::Duration::from_millis(100));
     }
+    (xvfb, display)
+}
+
+/// Xvfb and ImageMagick are there (else: a notice, or a failure under CI).
+fn have_display_tools(what: &str) -> bool {
+    if !have("Xvfb") || !have("import") {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI is set but Xvfb / ImageMagick `import` are not installed"
+        );
+        eprintln!("NOTICE: skipping {what}: install xvfb xauth imagemagick");
+        return false;
+    }
+    true
+}
+
+/// Starts the real viewer on a virtual X display, lets it drape, screenshots the screen and
+/// checks the picture has content (not blank, cloth-coloured pixels present). Set
+/// `TRYON_UPDATE_SCREENSHOT=1` to also copy the screenshot to docs/screenshot-viewer.png.
+#[test]
+fn app_runs_under_xvfb() {
+    use std::process::Command;
+    if !have_display_tools("the app test") {
+        return;
+    }
+    if test_gpu().is_none() {
+        return;
+    }
+    let (mut xvfb, display) = start_xvfb(0);
     let tmp = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("app-test");
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).expect("tmp dir");
@@ -455,4 +471,116 @@ fn app_runs_under_xvfb() {
         std::fs::create_dir_all(&docs).expect("docs dir");
         std::fs::copy(&shot, docs.join("screenshot-viewer.png")).expect("copy screenshot");
     }
+}
+
+/// Reads a state file the viewer's script wrote.
+fn state(path: &std::path::Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("the script wrote no {}: {e}", path.display()));
+    serde_json::from_str(&text).expect("state JSON")
+}
+
+fn vec3(v: &serde_json::Value) -> Vec3 {
+    let a: Vec<f32> = serde_json::from_value(v.clone()).expect("a position");
+    Vec3::new(a[0], a[1], a[2])
+}
+
+/// The real `tryon` binary under Xvfb, driven by a script of UI actions (`TRYON_SCRIPT`): it
+/// types 256 into the map-size field, grabs a cloth particle and drags it, Shift+clicks to pin
+/// one, resets, saves the scene, changes the parameters and the camera, and re-opens the scene;
+/// the state files it writes on the way must show each of those took effect.
+#[test]
+fn app_scripted_session_under_xvfb() {
+    use std::process::Command;
+    if !have_display_tools("the scripted app test") || test_gpu().is_none() {
+        return;
+    }
+    let (mut xvfb, display) = start_xvfb(1);
+    let tmp = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("app-script");
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).expect("tmp dir");
+    let t = |name: &str| tmp.join(name).display().to_string();
+    let scene = t("session.scene.json");
+    let script = format!(
+        "wait-jobs 120\nwait 1\ncamera front\nstate {s0}\n\
+         focus map-size\nkey ctrl+a\ntype 256\nkey enter\nwait 0.2\nwait-jobs 60\nstate {s1}\n\
+         hover-particle 450\nstate {s2} all\nmouse-down\ndrag-by 0 -60 8\nwait 2\nstate {s3}\nmouse-up\n\
+         hover-particle 200\nclick shift\nwait 0.3\nreset\nwait 0.3\nstate {s4}\n\
+         save-scene {scene}\nreset-params\ncamera back\nwait 0.2\nwait-jobs 60\nstate {s5}\n\
+         open-scene {scene}\nwait 0.2\nwait-jobs 120\nwait 0.5\nstate {s6}\nquit\n",
+        s0 = t("s0.json"),
+        s1 = t("s1.json"),
+        s2 = t("s2.json"),
+        s3 = t("s3.json"),
+        s4 = t("s4.json"),
+        s5 = t("s5.json"),
+        s6 = t("s6.json"),
+    );
+    std::fs::write(tmp.join("session.txt"), script).expect("write the script");
+    let avatar = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/mannequin.glb");
+    let out = Command::new(env!("CARGO_BIN_EXE_tryon"))
+        .args(["view", "--garment", "sheet:900", "--avatar"])
+        .arg(&avatar)
+        .env("DISPLAY", &display)
+        .env_remove("WAYLAND_DISPLAY")
+        .env("XDG_CONFIG_HOME", &tmp)
+        .env("TRYON_SCRIPT", tmp.join("session.txt"))
+        .env("TRYON_EXIT_AFTER_S", "400")
+        .output()
+        .expect("start the viewer");
+    let _ = xvfb.kill();
+    let _ = xvfb.wait();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "the viewer failed: {log}");
+    let s0 = state(&tmp.join("s0.json"));
+    assert_eq!(s0["particles"], 900, "{s0}");
+    assert!(s0["error"].is_null(), "{s0}");
+    // typing 256 gives 256-pixel maps, baked
+    let s1 = state(&tmp.join("s1.json"));
+    assert_eq!(s1["params"]["map_size"], 256, "{s1}");
+    assert_eq!(s1["baked_map_size"], 256, "{s1}");
+    // the press on the cloth grabbed a particle; the drag moved it towards the cursor
+    let s2 = state(&tmp.join("s2.json"));
+    let s3 = state(&tmp.join("s3.json"));
+    let grabbed = &s3["grab"];
+    assert!(grabbed.is_object(), "no particle grabbed: {s3}");
+    let i = grabbed["particle"].as_u64().expect("particle") as usize;
+    let (p0, p1) = (
+        vec3(&s2["positions"][i]["position"]),
+        vec3(&grabbed["position"]),
+    );
+    let target = vec3(&grabbed["target"]);
+    assert!(
+        p1.y - p0.y > 0.05,
+        "the grabbed particle did not follow the upward drag: {p0} -> {p1}"
+    );
+    assert!(
+        p1.distance(target) < 0.25 * p0.distance(target),
+        "the grabbed particle is not near the cursor: at {p1}, target {target}, started {p0}"
+    );
+    // Shift+click pinned one particle; the pin survived the reset
+    let s4 = state(&tmp.join("s4.json"));
+    let pins: Vec<usize> = serde_json::from_value(s4["pins"].clone()).expect("pins");
+    assert_eq!(pins.len(), 1, "{s4}");
+    let in_sim: Vec<usize> =
+        serde_json::from_value(s4["pinned_in_simulation"].clone()).expect("pinned");
+    assert!(
+        in_sim.contains(&pins[0]),
+        "the pin did not survive the reset: {s4}"
+    );
+    assert!(s4["grab"].is_null(), "{s4}");
+    // the scene file says what was there; re-opening it restores what changed since
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&scene).expect("scene file")).expect("JSON");
+    assert_eq!(file["params"]["map_size"], 256);
+    assert_eq!(file["pins"], s4["pins"]);
+    assert_eq!(file["garment"], "sheet:900");
+    let s5 = state(&tmp.join("s5.json"));
+    assert_eq!(s5["params"]["map_size"], 512, "reset-params: {s5}");
+    let s6 = state(&tmp.join("s6.json"));
+    assert_eq!(s6["params"]["map_size"], 256, "{s6}");
+    assert_eq!(s6["baked_map_size"], 256, "{s6}");
+    assert_eq!(s6["pins"], s4["pins"], "{s6}");
+    assert_eq!(s6["camera"]["yaw"], s4["camera"]["yaw"], "{s6}");
+    assert!(s6["error"].is_null(), "{s6}");
 }

@@ -539,6 +539,9 @@ impl WindowState {
         let t_poll = Instant::now();
         let (raw, actions, draping) = self.input(now, interval);
         let poll_ms = t_poll.elapsed().as_secs_f64() * 1e3;
+        if actions.press.is_some() {
+            self.ui.press = actions.press.clone();
+        }
         let (out, cmds) = self.commands(raw, actions.focus.clone());
         self.apply(cmds, &actions);
         let ui_ms = t_poll.elapsed().as_secs_f64() * 1e3 - poll_ms;
@@ -660,9 +663,10 @@ impl WindowState {
 
     /// Apply phase: the panels' commands, then the script's; the script's state files.
     fn apply(&mut self, cmds: Vec<model::Command>, actions: &script::Actions) {
-        for c in cmds.into_iter().chain(actions.commands.iter().cloned()) {
+        for c in cmds {
             self.model.apply(c);
         }
+        // a state file says what was there before the script's next command
         for (path, ids) in &actions.state {
             let text = serde_json::to_string_pretty(&script::state_json(&self.model, ids))
                 .unwrap_or_default();
@@ -670,6 +674,9 @@ impl WindowState {
                 self.model
                     .report(format!("script: cannot write {}: {e}", path.display()));
             }
+        }
+        for c in actions.commands.iter().cloned() {
+            self.model.apply(c);
         }
         if actions.quit {
             self.quit = true;
@@ -993,6 +1000,7 @@ impl WindowState {
         if let Some(s) = self.model.history.back_mut() {
             s.render_ms = render_ms;
         }
+        self.model.redraw_ms = now.elapsed().as_secs_f64() * 1e3;
         if let Some(shot) = shot {
             match self.save_screenshot(window_shot.as_ref(), shot.path) {
                 Ok(p) => self

@@ -415,6 +415,8 @@ pub struct Model {
     pub grab: Option<Grab>,
     /// A screenshot was asked for (to this file, or named after the time).
     pub screenshot: Option<Option<PathBuf>>,
+    /// Wall time of the last redraw (input to present), ms; the shell sets it.
+    pub redraw_ms: f64,
     /// Parameters before each undoable change, oldest first.
     undo: Vec<SimParams>,
     /// Undone parameters, most recent last.
@@ -493,6 +495,7 @@ impl Model {
             pins: BTreeSet::new(),
             grab: None,
             screenshot: None,
+            redraw_ms: 0.0,
             undo: Vec::new(),
             redo: Vec::new(),
             last_edit: None,

@@ -9,6 +9,7 @@
 //! wait 1.5                 # seconds
 //! wait-jobs 30             # until no background job runs (at most 30 s)
 //! wait-rest 30             # until no job runs and the cloth is at rest (at most 30 s)
+//! button Open avatar…      # press the button with this label, as a click does
 //! focus map-size           # keyboard focus to a named field (ui::MAP_SIZE_FIELD, ui::PATH_FIELD)
 //! key ctrl+a               # a key, with modifiers (ctrl, shift, alt)
 //! type 256                 # text typed into the focused field
@@ -19,10 +20,11 @@
 //! mouse-up
 //! click [shift]            # press and release
 //! camera front             # a camera preset (front, back, left, right, top)
+//! compare on|off | turntable on|off
 //! frame-all | pause | play | reset | undo | redo | reset-params
 //! save-scene FILE | open-scene FILE
 //! screenshot FILE [window] # PNG of the 3D view (or of the whole window)
-//! state FILE [I J ...]     # the viewer's state as JSON, with the positions of particles I, J
+//! state FILE [I J ...|all] # the viewer's state as JSON, with the positions of particles I, J
 //! quit
 //! ```
 
@@ -41,6 +43,8 @@ pub enum Step {
     WaitRest(Duration),
     /// Give keyboard focus to the widget with this id.
     Focus(String),
+    /// Press the button with this label, as a click does.
+    Button(String),
     /// Press (and release) a key with modifiers.
     Key(egui::Key, egui::Modifiers),
     /// Type text.
@@ -74,6 +78,8 @@ pub struct Actions {
     pub modifiers: egui::Modifiers,
     /// Widget (by name) to give keyboard focus to this frame.
     pub focus: Option<String>,
+    /// Button (by label) to press this frame.
+    pub press: Option<String>,
     /// Commands to apply after the UI's.
     pub commands: Vec<Command>,
     /// A whole-window screenshot to this file.
@@ -167,6 +173,7 @@ fn parse_line(line: &str) -> Result<Option<Step>, String> {
         "wait-jobs" => Step::WaitJobs(seconds(args.next(), 60.0)?),
         "wait-rest" => Step::WaitRest(seconds(args.next(), 60.0)?),
         "focus" => Step::Focus(args.next().ok_or("focus needs a widget name")?.to_string()),
+        "button" if !rest.is_empty() => Step::Button(rest.to_string()),
         "key" => {
             let (k, m) = parse_key(args.next().ok_or("key needs a key name")?)?;
             Step::Key(k, m)
@@ -192,6 +199,8 @@ fn parse_line(line: &str) -> Result<Option<Step>, String> {
             CameraPreset::from_name(rest)
                 .ok_or_else(|| format!("unknown camera preset '{rest}'"))?,
         )),
+        "compare" if rest == "on" || rest == "off" => Step::Do(Command::SetCompare(rest == "on")),
+        "turntable" if rest == "on" || rest == "off" => Step::Do(Command::Turntable(rest == "on")),
         "frame-all" => Step::Do(Command::FrameAll),
         "pause" => Step::Do(Command::Pause),
         "play" => Step::Do(Command::Play),
@@ -211,9 +220,11 @@ fn parse_line(line: &str) -> Result<Option<Step>, String> {
         "state" => {
             let file = args.next().ok_or("state needs a file")?;
             let ids = args
-                .map(|s| {
-                    s.parse::<usize>()
-                        .map_err(|_| format!("'{s}' is not a particle number"))
+                .map(|s| match s {
+                    "all" => Ok(ALL_PARTICLES),
+                    _ => s
+                        .parse::<usize>()
+                        .map_err(|_| format!("'{s}' is not a particle number")),
                 })
                 .collect::<Result<Vec<_>, _>>()?;
             Step::State(PathBuf::from(file), ids)
@@ -307,6 +318,10 @@ impl Script {
                     a.focus = Some(name);
                     true
                 }
+                Step::Button(label) => {
+                    a.press = Some(label);
+                    true
+                }
                 Step::Key(key, modifiers) => {
                     for pressed in [true, false] {
                         a.events.push(egui::Event::Key {
@@ -384,7 +399,7 @@ impl Script {
                 }
                 Step::State(p, ids) => {
                     a.state.push((p, ids));
-                    false
+                    true
                 }
                 Step::Quit => {
                     a.quit = true;
@@ -400,9 +415,19 @@ impl Script {
     }
 }
 
+/// `state FILE all`: every particle's position.
+const ALL_PARTICLES: usize = usize::MAX;
+
 /// The viewer's state as a script's `state` action writes it (JSON).
 pub fn state_json(model: &Model, ids: &[usize]) -> serde_json::Value {
     let lane = model.lanes().first();
+    let all: Vec<usize>;
+    let ids = if ids.contains(&ALL_PARTICLES) {
+        all = (0..lane.map(|l| l.positions.len()).unwrap_or(0)).collect();
+        &all[..]
+    } else {
+        ids
+    };
     let pos = |i: usize| lane.and_then(|l| l.positions.get(i)).map(|p| p.to_array());
     let c = &model.camera;
     serde_json::json!({
@@ -419,7 +444,7 @@ pub fn state_json(model: &Model, ids: &[usize]) -> serde_json::Value {
         "frames": lane.map(|l| l.frames),
         "pins": model.pins.iter().collect::<Vec<_>>(),
         "pinned_in_simulation": lane.map(|l| l.pinned.iter().enumerate().filter(|(_, &p)| p).map(|(i, _)| i).collect::<Vec<_>>()),
-        "grab": model.grab.map(|g| serde_json::json!({"particle": g.particle, "target": g.target.to_array()})),
+        "grab": model.grab.map(|g| serde_json::json!({"particle": g.particle, "target": g.target.to_array(), "position": pos(g.particle)})),
         "positions": ids.iter().map(|&i| serde_json::json!({"particle": i, "position": pos(i)})).collect::<Vec<_>>(),
         "camera": {"yaw": c.yaw, "pitch": c.pitch, "distance": c.distance, "target": c.target.to_array()},
         "undo_redo": model.undo_redo(),

@@ -149,6 +149,8 @@ pub struct UiState {
     grab: Option<GrabDrag>,
     /// A field to give keyboard focus to (by its widget name; scripts set it).
     pub focus_request: Option<String>,
+    /// A button to press as if clicked (by its label; scripts set it).
+    pub press: Option<String>,
 }
 
 impl Default for UiState {
@@ -172,6 +174,7 @@ impl Default for UiState {
             path_prompt: None,
             grab: None,
             focus_request: None,
+            press: None,
         }
     }
 }
@@ -606,26 +609,24 @@ fn controls(ui: &mut egui::Ui, model: &Model, st: &mut UiState, cmds: &mut Vec<C
     );
     ui.separator();
     ui.horizontal(|ui| {
-        if ui.button("Open avatar…").clicked() {
+        if pressed(st, ui.button("Open avatar…"), "Open avatar…") {
             pick_path(st, PathPurpose::Avatar, cmds);
         }
-        if ui.button("Open garment…").clicked() {
+        if pressed(st, ui.button("Open garment…"), "Open garment…") {
             pick_path(st, PathPurpose::Garment, cmds);
         }
     });
     ui.horizontal(|ui| {
-        if ui
+        let b = ui
             .button("Open scene…")
-            .on_hover_text("a .scene.json saved here: avatar, garment, parameters, camera, pins")
-            .clicked()
-        {
+            .on_hover_text("a .scene.json saved here: avatar, garment, parameters, camera, pins");
+        if pressed(st, b, "Open scene…") {
             pick_path(st, PathPurpose::OpenScene, cmds);
         }
-        if ui
-            .button("Save scene…")
-            .on_hover_text("avatar, garment, parameters, camera and pins as JSON; `tryon drape --scene` reads it")
-            .clicked()
-        {
+        let b = ui.button("Save scene…").on_hover_text(
+            "avatar, garment, parameters, camera and pins as JSON; `tryon drape --scene` reads it",
+        );
+        if pressed(st, b, "Save scene…") {
             pick_path(st, PathPurpose::SaveScene, cmds);
         }
     });
@@ -724,6 +725,15 @@ fn path_field(ui: &mut egui::Ui, st: &mut UiState, cmds: &mut Vec<Command>) {
     if close {
         st.path_prompt = None;
     }
+}
+
+/// The button was clicked, or a script pressed the button labelled `label`.
+fn pressed(st: &mut UiState, resp: egui::Response, label: &str) -> bool {
+    let scripted = st.press.as_deref() == Some(label);
+    if scripted {
+        st.press = None;
+    }
+    resp.clicked() || scripted
 }
 
 /// True once when `name` is the requested focus (and clears the request).
@@ -1327,8 +1337,9 @@ fn stats(ui: &mut egui::Ui, model: &Model, st: &UiState) {
         _ if model.playing => "simulating",
         _ => "paused",
     };
-    ui.horizontal_top(|ui| {
-        ui.vertical(|ui| {
+    ui.columns(2, |cols| {
+        let [ui, plot_ui] = cols else { return };
+        {
             egui::Grid::new("stats grid").num_columns(4).show(ui, |ui| {
                 header(ui, "UI fps", "window redraws per second over the last two seconds");
                 ui.label(format!("{:.1}", st.fps));
@@ -1346,7 +1357,7 @@ fn stats(ui: &mut egui::Ui, model: &Model, st: &UiState) {
                 ui.label(format!("{:.2} ms", last.cloth_ms));
                 ui.end_row();
                 header(ui, "redraw", "wall time of the last redraw (input, UI, scene, panels, present)");
-                ui.label(format!("{:.1} ms", last.render_ms));
+                ui.label(format!("{:.1} ms", model.redraw_ms));
                 header(ui, "sim frame", "wall time between two simulated frames");
                 ui.label(format!("{:.0} ms wall", last.frame_ms));
                 ui.end_row();
@@ -1388,7 +1399,7 @@ fn stats(ui: &mut egui::Ui, model: &Model, st: &UiState) {
                         ui.end_row();
                     }
                 });
-        });
+        }
         let series = |f: fn(&super::model::FrameSample) -> f64| -> egui_plot::PlotPoints<'static> {
             model
                 .history
@@ -1398,8 +1409,8 @@ fn stats(ui: &mut egui::Ui, model: &Model, st: &UiState) {
                 .collect::<Vec<_>>()
                 .into()
         };
+        let ui = plot_ui;
         egui_plot::Plot::new("timings")
-            .width(ui.available_width().max(200.0))
             .height(ui.available_height().max(120.0))
             .legend(egui_plot::Legend::default())
             .allow_scroll(false)
