@@ -11,7 +11,9 @@ use super::model::{CameraPreset, Command, Model};
 use crate::collide::maps::{BodyMaps, FAR};
 use crate::collide::preview::{map_rgb, MapPicture};
 use crate::collide::Side;
-use crate::params::{CollisionMode, Integrator, SimParams, MAP_SIZE_RANGE, XPBD_SUBSTEPS_RANGE};
+use crate::params::{
+    self, CollisionMode, Integrator, ParamGroup, ParamSpec, SimParams, MAP_SIZE_RANGE,
+};
 use crate::scene::GarmentSpec;
 use egui::{Color32, ColorImage, Pos2, Rect, TextureHandle, TextureOptions, Vec2};
 use glam::{Vec3, Vec4Swizzles};
@@ -717,7 +719,7 @@ fn path_field(ui: &mut egui::Ui, st: &mut UiState, cmds: &mut Vec<Command>) {
                 cmds.push(prompt.purpose.command(PathBuf::from(prompt.text.trim())));
                 close = true;
             }
-            if ui.button("✖").on_hover_text("cancel").clicked() {
+            if ui.button("Cancel").clicked() {
                 close = true;
             }
         });
@@ -791,41 +793,45 @@ fn status_line(ui: &mut egui::Ui, model: &Model) {
     });
 }
 
-/// One parameter slider with its tooltip: what it does, unit, range, the paper's symbol.
-struct Spec {
-    label: &'static str,
-    unit: &'static str,
-    help: &'static str,
-    symbol: Option<&'static str>,
+/// The slider of the parameter `key`, built from its [`ParamSpec`]: label, unit, slider range,
+/// log scale and the tooltip (what it does, the paper's symbol, unit, range, default).
+fn spec_slider(ui: &mut egui::Ui, p: &mut SimParams, key: &str) {
+    let Some(s) = params::spec(key) else {
+        return;
+    };
+    slider_for(ui, p, s);
 }
 
-fn tooltip(s: &Spec, lo: f64, hi: f64) -> String {
-    let sym = s
-        .symbol
-        .map(|x| format!(" (the paper's {x})"))
-        .unwrap_or_default();
-    format!(
-        "{}{sym}\nunit: {}\nslider range: {lo} to {hi}",
-        s.help,
-        if s.unit.is_empty() { "none" } else { s.unit }
-    )
-}
-
-fn slider_f32(
-    ui: &mut egui::Ui,
-    v: &mut f32,
-    range: std::ops::RangeInclusive<f32>,
-    log: bool,
-    s: &Spec,
-) {
-    let (lo, hi) = (*range.start() as f64, *range.end() as f64);
-    let text = if s.unit.is_empty() {
+fn slider_for(ui: &mut egui::Ui, p: &mut SimParams, s: &ParamSpec) {
+    let k = s.display_scale;
+    let mut shown = (s.get)(p) * k;
+    let text = if s.display_unit.is_empty() {
         s.label.to_string()
     } else {
-        format!("{} ({})", s.label, s.unit)
+        format!("{} ({})", s.label, s.display_unit)
     };
-    ui.add(egui::Slider::new(v, range).logarithmic(log).text(text))
-        .on_hover_text(tooltip(s, lo, hi));
+    let mut slider = egui::Slider::new(&mut shown, s.slider.0 * k..=s.slider.1 * k)
+        .logarithmic(s.log)
+        // a value outside the slider's range (from a file, or typed) stays as it is; the
+        // table's valid range is enforced below
+        .clamping(egui::SliderClamping::Never)
+        .text(text);
+    if s.integer {
+        slider = slider.integer();
+    }
+    if ui.add(slider).on_hover_text(s.tooltip()).changed() {
+        (s.set)(p, s.clamp(shown / k));
+    }
+}
+
+/// Every parameter of `group` in table order, except those listed in `skip` (drawn elsewhere).
+fn group_sliders(ui: &mut egui::Ui, p: &mut SimParams, group: ParamGroup, skip: &[&str]) {
+    for s in params::SPECS
+        .iter()
+        .filter(|s| s.group == group && !skip.contains(&s.key))
+    {
+        slider_for(ui, p, s);
+    }
 }
 
 fn params_controls(ui: &mut egui::Ui, model: &Model, st: &mut UiState, cmds: &mut Vec<Command>) {
@@ -865,77 +871,18 @@ fn params_controls(ui: &mut egui::Ui, model: &Model, st: &mut UiState, cmds: &mu
                         .on_hover_text("Vassilev et al. 2001: a colliding particle goes back to P'");
                 });
             });
-            let mut eps_mm = p.epsilon_m * 1000.0;
-            slider_f32(ui, &mut eps_mm, 0.0..=30.0, false, &Spec {
-                label: "ε offset",
-                unit: "mm",
-                help: "the body is pushed out along its normals by this much before baking; cloth rests this far from the skin",
-                symbol: Some("ε"),
-            });
-            p.epsilon_m = eps_mm / 1000.0;
             map_size_controls(ui, model, st, &mut p);
-            slider_f32(ui, &mut p.friction, 0.0..=1.0, false, &Spec {
-                label: "friction",
-                unit: "",
-                help: "friction coefficient of the response, Eq. (5): how much sliding along the body is resisted",
-                symbol: Some("C_fric"),
-            });
-            slider_f32(ui, &mut p.restitution, 0.0..=1.0, false, &Spec {
-                label: "restitution",
-                unit: "",
-                help: "restitution coefficient of the response, Eq. (5): 0 stops at the body, 1 bounces back fully",
-                symbol: Some("C_res"),
-            });
+            group_sliders(ui, &mut p, ParamGroup::Collision, &["map_size"]);
         });
     egui::CollapsingHeader::new("Cloth")
         .default_open(true)
         .show(ui, |ui| {
-            let mut spacing_mm = p.particle_spacing_m * 1000.0;
-            slider_f32(ui, &mut spacing_mm, 2.0..=50.0, false, &Spec {
-                label: "particle spacing",
-                unit: "mm",
-                help: "distance between neighbouring cloth particles (patterns are re-meshed, sheets get a new particle count)",
-                symbol: None,
-            });
-            p.particle_spacing_m = spacing_mm / 1000.0;
-            slider_f32(ui, &mut p.stretch_stiffness_n_per_m, 1.0..=2000.0, true, &Spec {
-                label: "stretch",
-                unit: "N/m",
-                help: "stretch spring stiffness (tension only)",
-                symbol: None,
-            });
-            slider_f32(ui, &mut p.bend_stiffness_n_per_m, 0.0..=100.0, true, &Spec {
-                label: "bend",
-                unit: "N/m",
-                help: "bend spring stiffness (compression only)",
-                symbol: None,
-            });
-            slider_f32(ui, &mut p.spring_damping_ratio, 0.0..=1.0, false, &Spec {
-                label: "damping",
-                unit: "of critical",
-                help: "spring damping as a fraction of each spring's critical damping",
-                symbol: None,
-            });
-            slider_f32(ui, &mut p.air_drag_per_s, 0.0..=10.0, false, &Spec {
-                label: "air drag",
-                unit: "1/s",
-                help: "drag on every particle: force = -drag × mass × velocity",
-                symbol: None,
-            });
-            slider_f32(ui, &mut p.gravity_m_per_s2, -20.0..=20.0, false, &Spec {
-                label: "gravity",
-                unit: "m/s²",
-                help: "gravity along -Y",
-                symbol: None,
-            });
-            let mut dt_ms = p.max_step_s * 1000.0;
-            slider_f32(ui, &mut dt_ms, 0.05..=10.0, true, &Spec {
-                label: "max time step",
-                unit: "ms",
-                help: "upper bound on the integration step; the step itself comes from the explicit stability bound",
-                symbol: None,
-            });
-            p.max_step_s = dt_ms / 1000.0;
+            group_sliders(ui, &mut p, ParamGroup::Meshing, &[]);
+            group_sliders(ui, &mut p, ParamGroup::Cloth, &[]);
+        });
+    egui::CollapsingHeader::new("Time stepping")
+        .default_open(true)
+        .show(ui, |ui| {
             ui.horizontal(|ui| {
                 ui.label("integrator");
                 ui.selectable_value(&mut p.integrator, Integrator::ExplicitEuler, "explicit")
@@ -946,25 +893,9 @@ fn params_controls(ui: &mut egui::Ui, model: &Model, st: &mut UiState, cmds: &mu
                     );
             });
             ui.add_enabled_ui(p.integrator == Integrator::Xpbd, |ui| {
-                let (lo, hi) = XPBD_SUBSTEPS_RANGE;
-                ui.add(
-                    egui::Slider::new(&mut p.xpbd_substeps, lo..=hi.min(200))
-                        .logarithmic(true)
-                        .text("XPBD substeps / frame"),
-                )
-                .on_hover_text(format!(
-                    "XPBD substeps per frame, one constraint iteration each (only with XPBD)\nunit: substeps\nslider range: {lo} to {}",
-                    hi.min(200)
-                ));
+                spec_slider(ui, &mut p, "xpbd_substeps");
             });
-            let mut sleep_mm_s = p.sleep_speed_m_per_s * 1000.0;
-            slider_f32(ui, &mut sleep_mm_s, 0.0..=50.0, false, &Spec {
-                label: "sleep below",
-                unit: "mm/s",
-                help: "particles that stay slower than this stop being stepped until touched (0 = off)",
-                symbol: None,
-            });
-            p.sleep_speed_m_per_s = sleep_mm_s / 1000.0;
+            group_sliders(ui, &mut p, ParamGroup::Time, &["xpbd_substeps"]);
             let l = model.lanes().first();
             ui.label(format!(
                 "step {:.3} ms × {} per frame",
@@ -972,6 +903,9 @@ fn params_controls(ui: &mut egui::Ui, model: &Model, st: &mut UiState, cmds: &mu
                 l.map(|l| l.last_frame.substeps).unwrap_or(0)
             ));
         });
+    egui::CollapsingHeader::new("Seams")
+        .default_open(false)
+        .show(ui, |ui| group_sliders(ui, &mut p, ParamGroup::Seams, &[]));
     if p != model.settings.params {
         cmds.push(Command::SetParams(p));
     }
@@ -981,11 +915,13 @@ fn params_controls(ui: &mut egui::Ui, model: &Model, st: &mut UiState, cmds: &mu
 /// on Enter or when it loses focus) and a slider over the powers of two that applies on
 /// release, so a drag bakes once.
 fn map_size_controls(ui: &mut egui::Ui, model: &Model, st: &mut UiState, p: &mut SimParams) {
-    let tip = format!(
-        "side of the front and back depth/normal maps, pixels: a power of two from {} to {}; \
-         typed values snap to the nearest. Larger maps are finer and bake longer.",
-        MAP_SIZE_RANGE.0, MAP_SIZE_RANGE.1
-    );
+    let tip = match params::spec("map_size") {
+        Some(s) => format!(
+            "{}\nTyped values snap to the nearest power of two; the slider applies on release.",
+            s.tooltip()
+        ),
+        None => String::new(),
+    };
     ui.horizontal(|ui| {
         ui.label("map size").on_hover_text(&tip);
         let shown = st.map_size_drag.map(|e| 1u32 << e).unwrap_or(p.map_size);
@@ -1007,12 +943,17 @@ fn map_size_controls(ui: &mut egui::Ui, model: &Model, st: &mut UiState, p: &mut
             st.map_size_text = None;
         }
         ui.label("px");
+        // the slider walks the powers of two of the table's slider range
+        let (lo, hi) = params::spec("map_size")
+            .map(|s| (s.slider.0 as u32, s.slider.1 as u32))
+            .unwrap_or(MAP_SIZE_RANGE);
+        let (e_lo, e_hi) = (lo.max(1).ilog2(), hi.max(1).ilog2());
         let mut e = st
             .map_size_drag
-            .unwrap_or_else(|| p.map_size.max(64).ilog2());
+            .unwrap_or_else(|| p.map_size.max(1).ilog2().clamp(e_lo, e_hi));
         let s = ui
             .add(
-                egui::Slider::new(&mut e, 6..=12)
+                egui::Slider::new(&mut e, e_lo..=e_hi)
                     .show_value(false)
                     .custom_formatter(|v, _| format!("{}", 1u32 << (v as u32))),
             )
