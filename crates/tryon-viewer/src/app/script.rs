@@ -130,9 +130,9 @@ fn parse_key(spec: &str) -> Result<(egui::Key, egui::Modifiers), String> {
     let mut key = None;
     for part in spec.split('+') {
         match part.to_ascii_lowercase().as_str() {
-            "ctrl" | "cmd" | "command" => mods = mods | egui::Modifiers::COMMAND,
-            "shift" => mods = mods | egui::Modifiers::SHIFT,
-            "alt" => mods = mods | egui::Modifiers::ALT,
+            "ctrl" | "cmd" | "command" => mods |= egui::Modifiers::COMMAND,
+            "shift" => mods |= egui::Modifiers::SHIFT,
+            "alt" => mods |= egui::Modifiers::ALT,
             _ => {
                 let name = match part.len() {
                     1 => part.to_ascii_uppercase(),
