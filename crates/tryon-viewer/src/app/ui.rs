@@ -873,6 +873,8 @@ fn params_controls(ui: &mut egui::Ui, model: &Model, st: &mut UiState, cmds: &mu
             });
             map_size_controls(ui, model, st, &mut p);
             group_sliders(ui, &mut p, ParamGroup::Collision, &["map_size"]);
+            ui.checkbox(&mut p.ground, "ground plane at the feet")
+                .on_hover_text("a floor at the ε-offset body's lowest point that the cloth collides with, with the same friction and restitution");
         });
     egui::CollapsingHeader::new("Cloth")
         .default_open(true)
