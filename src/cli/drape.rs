@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 use tryon::mesh::exact::ExactBody;
 use tryon::report::{self, AvatarInfo, DrapeReport, GarmentInfo, GuardInfo, ParamInfo, Timing};
+use tryon::scene::SceneFile;
 use tryon::sim::Simulation;
 
 /// A particle faster than this (metres per second) means the simulation has gone wrong.
@@ -30,14 +31,32 @@ pub struct DrapeArgs {
     /// Render the draped scene offscreen to this PNG (1280x960).
     #[arg(long)]
     screenshot: Option<PathBuf>,
+    /// A scene saved by the viewer (avatar, garment, parameters, pins); the other flags
+    /// override what it says.
+    #[arg(long = "scene", value_name = "FILE")]
+    scene_file: Option<PathBuf>,
 }
 
 /// Runs `tryon drape`.
 pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
     let wall = Instant::now();
-    let params = a.scene.sim_params()?;
+    let file = a.scene_file.as_deref().map(SceneFile::load).transpose()?;
+    let params = match &file {
+        Some(f) => a.scene.sim_params_over(f.params.clone())?,
+        None => a.scene.sim_params()?,
+    };
+    // the scene file names the avatar and garment the flags leave out
+    let mut args = a.scene.clone();
+    if let Some(f) = &file {
+        if args.avatar.is_none() {
+            args.avatar = f.avatar.clone();
+        }
+        if args.garment.is_none() {
+            args.garment = Some(f.garment.clone());
+        }
+    }
     // every output checked before the work
-    let mut outs = a.scene.outputs();
+    let mut outs = args.outputs();
     let report_out = match &a.report {
         Some(p) => Some(outs.plan("--report", p, &[])?),
         None => None,
@@ -54,7 +73,10 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
         }
         None => None,
     };
-    let scene = a.scene.load_scene(&params)?;
+    let mut scene = args.load_scene(&params)?;
+    if let Some(f) = file.as_ref().filter(|_| a.scene.garment.is_none()) {
+        f.apply_pins(&mut scene.cloth)?;
+    }
     let t = Instant::now();
     let spinner = super::progress::bake_spinner(params.map_size);
     let maps = tryon::bake::bake_cpu(&scene.body, params.epsilon_m, params.map_size);

@@ -64,9 +64,14 @@ pub struct SceneArgs {
 impl SceneArgs {
     /// The parameters: defaults, then `--params`, then the flags; validated.
     pub fn sim_params(&self) -> anyhow::Result<SimParams> {
+        self.sim_params_over(SimParams::default())
+    }
+
+    /// The parameters: `base` (a scene file's), then `--params`, then the flags; validated.
+    pub fn sim_params_over(&self, base: SimParams) -> anyhow::Result<SimParams> {
         let mut p = match &self.params {
             Some(path) => read_params_file(path)?,
-            None => SimParams::default(),
+            None => base,
         };
         if let Some(c) = self.collision {
             p.collision = c;

@@ -124,7 +124,7 @@ impl TriMesh {
         let welded: Vec<[u32; 3]> = self
             .triangles
             .iter()
-            .map(|t| t.map(|i| weld[i as usize] as u32))
+            .map(|t| t.map(|i| weld[i as usize]))
             .collect();
         let acc = vertex_normals(&self.positions, &welded);
         self.normals = (0..self.positions.len())

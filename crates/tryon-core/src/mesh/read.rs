@@ -35,6 +35,11 @@ pub const PARAMS: InputKind = InputKind {
     what: "parameters file",
     limit_bytes: 4 << 20,
 };
+/// A scene file saved by the viewer (`tryon drape --scene`).
+pub const SCENE: InputKind = InputKind {
+    what: "scene file",
+    limit_bytes: 4 << 20,
+};
 /// The viewer's `settings.json`.
 pub const SETTINGS: InputKind = InputKind {
     what: "settings file",
