@@ -48,6 +48,10 @@ pub enum Integrator {
     /// XPBD with small steps (Macklin et al. 2019): `xpbd_substeps` substeps per frame, one
     /// constraint iteration each, constraints from the same springs (`cloth::xpbd`).
     Xpbd,
+    /// Projective Dynamics (Bouaziz et al. 2014): `pd_substeps` implicit-Euler steps per frame,
+    /// up to `pd_iterations` local-global iterations each on a prefactored sparse Cholesky,
+    /// constraints from the same springs (`cloth::pd`).
+    Pd,
 }
 
 impl Integrator {
@@ -56,6 +60,7 @@ impl Integrator {
         match self {
             Integrator::ExplicitEuler => "explicit",
             Integrator::Xpbd => "xpbd",
+            Integrator::Pd => "pd",
         }
     }
 }
@@ -66,13 +71,19 @@ impl std::str::FromStr for Integrator {
         match s {
             "explicit" | "explicit-euler" | "euler" => Ok(Integrator::ExplicitEuler),
             "xpbd" => Ok(Integrator::Xpbd),
-            _ => Err(format!("unknown integrator '{s}': use explicit or xpbd")),
+            "pd" | "projective" => Ok(Integrator::Pd),
+            _ => Err(format!("unknown integrator '{s}': use pd, explicit or xpbd")),
         }
     }
 }
 
 /// Smallest and largest XPBD substep count per frame.
 pub const XPBD_SUBSTEPS_RANGE: (u32, u32) = (1, 1000);
+
+/// Smallest and largest Projective Dynamics steps per frame.
+pub const PD_SUBSTEPS_RANGE: (u32, u32) = (1, 1000);
+/// Smallest and largest Projective Dynamics iterations per step.
+pub const PD_ITERATIONS_RANGE: (u32, u32) = (1, 1000);
 
 /// Smallest and largest map size (pixels per side) the bakers accept.
 pub const MAP_SIZE_RANGE: (u32, u32) = (16, 8192);
@@ -137,6 +148,12 @@ pub struct SimParams {
     /// speed × frame time for a while stops being stepped until the force on it changes;
     /// metres per second, 0 turns sleeping off (0..1). Default: 0.005.
     pub sleep_speed_m_per_s: f32,
+    /// Projective Dynamics steps per frame (1..=1000); only read when `integrator` is PD.
+    /// Default: 1.
+    pub pd_substeps: u32,
+    /// Projective Dynamics local-global iterations per step at most (1..=1000; fewer when the
+    /// iterate stops moving); only read when `integrator` is PD. Default: 10.
+    pub pd_iterations: u32,
 }
 
 impl Default for SimParams {
@@ -165,6 +182,8 @@ impl Default for SimParams {
             integrator: Integrator::ExplicitEuler,
             xpbd_substeps: 20,
             sleep_speed_m_per_s: 0.005,
+            pd_substeps: 1,
+            pd_iterations: 10,
         }
     }
 }
@@ -244,6 +263,18 @@ impl SimParams {
             });
         }
         range("sleep_speed_m_per_s", self.sleep_speed_m_per_s, 0.0, 1.0)?;
+        for (name, v, (lo, hi)) in [
+            ("pd_substeps", self.pd_substeps, PD_SUBSTEPS_RANGE),
+            ("pd_iterations", self.pd_iterations, PD_ITERATIONS_RANGE),
+        ] {
+            if v < lo || v > hi {
+                return Err(ParamError {
+                    name,
+                    value: v as f64,
+                    reason: format!("must be in [{lo}, {hi}]"),
+                });
+            }
+        }
         Ok(())
     }
 
@@ -293,6 +324,12 @@ impl SimParams {
                 .xpbd_substeps
                 .clamp(XPBD_SUBSTEPS_RANGE.0, XPBD_SUBSTEPS_RANGE.1),
             sleep_speed_m_per_s: c(self.sleep_speed_m_per_s, d.sleep_speed_m_per_s, 0.0, 1.0),
+            pd_substeps: self
+                .pd_substeps
+                .clamp(PD_SUBSTEPS_RANGE.0, PD_SUBSTEPS_RANGE.1),
+            pd_iterations: self
+                .pd_iterations
+                .clamp(PD_ITERATIONS_RANGE.0, PD_ITERATIONS_RANGE.1),
         }
     }
 }

@@ -96,6 +96,72 @@ pub struct Timing {
     pub paper_bunny_collision_per_step: f64,
     /// See above.
     pub paper_bunny_cloth_per_step: f64,
+    /// Median wall time of one simulated frame (`frame_dt_s`, 1/60 s by default).
+    pub frame_p50: f64,
+    /// 95th percentile of the same.
+    pub frame_p95: f64,
+}
+
+/// The `q`-quantile (0..1) of `v` by the nearest-rank rule on a sorted copy; 0 when empty.
+pub fn quantile(v: &[f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mut s = v.to_vec();
+    s.sort_unstable_by(f64::total_cmp);
+    s[((s.len() as f64 * q) as usize).min(s.len() - 1)]
+}
+
+/// Strain above which a stretch edge counts as over-stretched.
+pub const OVERSTRETCH: f32 = 0.10;
+
+/// Stretch error of a cloth: the positive edge strain `max(len / rest − 1, 0)` of its stretch
+/// springs (compressed edges count as zero: stretch springs act only in tension).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Strain {
+    /// Mean over all stretch springs.
+    pub mean: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Largest.
+    pub max: f64,
+    /// Fraction of stretch springs with strain above [`OVERSTRETCH`].
+    pub over_10pct: f64,
+}
+
+/// Measures the strain of `cloth`'s stretch springs (springs with zero rest length skipped).
+pub fn strain(cloth: &Cloth) -> Strain {
+    let mut s: Vec<f32> = cloth
+        .stretch
+        .iter()
+        .filter(|sp| sp.rest_m > 0.0)
+        .map(|sp| {
+            let len = cloth.pos[sp.i as usize].distance(cloth.pos[sp.j as usize]);
+            ((len - sp.rest_m) / sp.rest_m).max(0.0)
+        })
+        .collect();
+    if s.is_empty() {
+        return Strain::default();
+    }
+    s.sort_unstable_by(f32::total_cmp);
+    let n = s.len();
+    Strain {
+        mean: s.iter().map(|&x| x as f64).sum::<f64>() / n as f64,
+        p99: s[((n as f64 * 0.99) as usize).min(n - 1)] as f64,
+        max: s[n - 1] as f64,
+        over_10pct: s.iter().filter(|&&x| x > OVERSTRETCH).count() as f64 / n as f64,
+    }
+}
+
+/// Whether and when the drape came to rest (`tryon drape --until-rest`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct RestInfo {
+    /// The cloth came to rest before the cap (always false without `--until-rest`).
+    pub reached: bool,
+    /// Simulated time at rest (or at the end), seconds.
+    pub simulated_s: f64,
+    /// Wall time of the simulation loop until then, seconds.
+    pub wall_s: f64,
 }
 
 /// Summary statistics in millimetres.
@@ -239,6 +305,10 @@ pub struct DrapeReport {
     pub contact_layer_mm: Stats,
     /// Largest distance between paired seam vertices at the end, millimetres.
     pub max_seam_gap_mm: f64,
+    /// Positive edge strain of the stretch springs in the last frame.
+    pub strain: Strain,
+    /// Rest: reached, simulated and wall time.
+    pub rest: RestInfo,
     /// Particles in contact in the last frame (image-space).
     pub contacts_last_frame: usize,
     /// Contacts resolved by the ±z fallback over the run.

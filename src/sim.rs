@@ -40,6 +40,8 @@ pub struct FrameStats {
     pub stopped: bool,
     /// Particles asleep at the end of the frame (`SimParams::sleep_speed_m_per_s`).
     pub asleep: usize,
+    /// Projective Dynamics: local-global iterations run this frame (summed over steps).
+    pub iterations: u32,
 }
 
 /// Running totals over all frames.
@@ -90,6 +92,8 @@ pub struct Simulation {
     pub weld: Option<WeldFn>,
     /// XPBD constraints, built on the first XPBD frame and whenever the topology changes.
     xpbd: Option<crate::cloth::xpbd::XpbdSolver>,
+    /// Projective Dynamics factor, built on the first PD frame and whenever it stops fitting.
+    pd: Option<crate::cloth::pd::PdSolver>,
     /// Divergence guard state ([`guard`]).
     guard: guard::GuardState,
     /// Which particles sleep (see `cloth::sleep`).
@@ -112,6 +116,7 @@ impl Simulation {
             totals: Totals::default(),
             weld: None,
             xpbd: None,
+            pd: None,
             guard: guard::GuardState::default(),
             sleep: SleepState::default(),
         }
@@ -202,6 +207,9 @@ impl Simulation {
     fn step_frame_unguarded(&mut self) -> FrameStats {
         if self.params.integrator == crate::params::Integrator::Xpbd {
             return self.step_frame_xpbd();
+        }
+        if self.params.integrator == crate::params::Integrator::Pd {
+            return self.step_frame_pd();
         }
         self.replan();
         let p = &self.params;
@@ -330,6 +338,82 @@ impl Simulation {
             let (c, ms) = xpbd::substep(&mut self.cloth, solver, &inv_mass, &self.maps, p, h, ease);
             fs.cloth_ms += ms.cloth_ms;
             fs.collision_ms += ms.collision_ms;
+            fs.contacts += c.contacts;
+            fs.degenerate += c.degenerate;
+            t += h as f64;
+        }
+        if let Some(weld) = self.weld {
+            fs.welded = weld(&mut self.cloth, &self.params);
+            if fs.welded > 0 {
+                self.plan_dirty = true;
+            }
+        }
+        fs.particles_in_contact = self.cloth.in_contact.iter().filter(|&&c| c).count();
+        self.time_s = t;
+        self.totals.frames += 1;
+        self.totals.steps += fs.substeps as u64;
+        self.totals.collision_ms += fs.collision_ms;
+        self.totals.cloth_ms += fs.cloth_ms;
+        self.totals.contacts += fs.contacts as u64;
+        self.totals.degenerate += fs.degenerate as u64;
+        fs
+    }
+}
+
+impl Simulation {
+    /// One frame with Projective Dynamics (`cloth::pd`): `pd_substeps` implicit-Euler steps,
+    /// each predict, up to `pd_iterations` local-global iterations on the prefactored matrix,
+    /// velocities from positions, then the same collision as the other integrators.
+    fn step_frame_pd(&mut self) -> FrameStats {
+        use crate::cloth::{pd, xpbd};
+        let p = &self.params;
+        // the divergence guard halves the step by doubling the steps
+        let n = p
+            .pd_substeps
+            .max(1)
+            .saturating_mul(1u32 << self.guard_halvings().min(16))
+            .min(crate::cloth::step::MAX_SUBSTEPS);
+        let h = p.frame_dt_s / n as f32;
+        let mut fs = FrameStats {
+            substeps: n,
+            dt_s: h,
+            ..Default::default()
+        };
+        self.cloth.in_contact.iter_mut().for_each(|c| *c = false);
+        if !self.cloth.pin_until_s.is_empty() {
+            self.cloth.release_pins(self.time_s);
+        }
+        let t0 = Instant::now();
+        let solver = match self.pd.take() {
+            Some(s) if s.fits(&self.cloth, p, h) => s,
+            _ => match pd::PdSolver::new(&self.cloth, p, h) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("tryon: {e}; this frame falls back to XPBD");
+                    return self.step_frame_xpbd();
+                }
+            },
+        };
+        let solver = self.pd.insert(solver);
+        let (mut y, mut x) = (Vec::new(), Vec::new());
+        fs.cloth_ms += t0.elapsed().as_secs_f64() * 1e3;
+        let mut t = self.time_s;
+        for _ in 0..n {
+            let ease = if p.gravity_ease_s > 0.0 {
+                (t / p.gravity_ease_s as f64).min(1.0) as f32
+            } else {
+                1.0
+            };
+            let t1 = Instant::now();
+            pd::predict(&mut self.cloth, p, h, ease, pd::settle_drag_per_s(t), &mut y);
+            x.clone_from(&y);
+            let s = solver.solve(&mut x, &y, p, p.pd_iterations);
+            pd::finish(&mut self.cloth, &x, h);
+            let t2 = Instant::now();
+            let c = xpbd::collide(&mut self.cloth, &self.maps, p);
+            fs.cloth_ms += (t2 - t1).as_secs_f64() * 1e3;
+            fs.collision_ms += t2.elapsed().as_secs_f64() * 1e3;
+            fs.iterations += s.iterations;
             fs.contacts += c.contacts;
             fs.degenerate += c.degenerate;
             t += h as f64;

@@ -14,7 +14,7 @@ use crate::cloth::Cloth;
 use crate::mesh::exact::ExactBody;
 use crate::mesh::Aabb;
 use crate::params::{Integrator, SimParams};
-use crate::report::{contact_layer, measure};
+use crate::report::{contact_layer, measure, strain, Strain as StretchError};
 use crate::scene::{default_avatar_path, default_garment_path, GarmentSpec, Scene};
 use crate::sim::{RestTracker, Simulation};
 use std::time::Instant;
@@ -29,46 +29,6 @@ const QUICK_MEASURE_AT_S: f64 = 0.25;
 const QUICK_MAX_SIMULATED_S: f64 = 0.5;
 /// XPBD substeps per frame compared.
 pub const XPBD_SUBSTEPS: [u32; 4] = [5, 10, 20, 40];
-/// Strain above which a stretch edge counts as over-stretched.
-pub const OVERSTRETCH: f32 = 0.10;
-
-/// Stretch error of a cloth: strain `(len - rest) / rest` of its stretch springs beyond rest.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct StretchError {
-    /// Mean over all stretch springs of `max(strain, 0)`.
-    pub mean: f64,
-    /// 99th percentile of `max(strain, 0)`.
-    pub p99: f64,
-    /// Largest strain.
-    pub max: f64,
-    /// Fraction of stretch springs with strain above [`OVERSTRETCH`].
-    pub over_10pct: f64,
-}
-
-/// Measures the strain of `cloth`'s stretch springs.
-pub fn stretch_error(cloth: &Cloth) -> StretchError {
-    let mut s: Vec<f32> = cloth
-        .stretch
-        .iter()
-        .filter(|sp| sp.rest_m > 0.0)
-        .map(|sp| {
-            let len = cloth.pos[sp.i as usize].distance(cloth.pos[sp.j as usize]);
-            ((len - sp.rest_m) / sp.rest_m).max(0.0)
-        })
-        .collect();
-    if s.is_empty() {
-        return StretchError::default();
-    }
-    s.sort_unstable_by(f32::total_cmp);
-    let n = s.len();
-    StretchError {
-        mean: s.iter().map(|&x| x as f64).sum::<f64>() / n as f64,
-        p99: s[((n as f64 * 0.99) as usize).min(n - 1)] as f64,
-        max: s[n - 1] as f64,
-        over_10pct: s.iter().filter(|&&x| x > OVERSTRETCH).count() as f64 / n as f64,
-    }
-}
-
 /// Everything measured on one cloth state.
 #[derive(Debug, Clone, Copy)]
 struct Errors {
@@ -86,7 +46,7 @@ fn errors(exact: &ExactBody, body_box: &Aabb, cloth: &Cloth, p: &SimParams) -> E
     let acc = measure(exact, body_box, cloth, p.epsilon_m);
     let layer = contact_layer(exact, cloth);
     Errors {
-        stretch: stretch_error(cloth),
+        stretch: strain(cloth),
         penetrating: acc.penetrating_particles,
         max_depth_mm: acc.max_penetration_mm,
         layer_std_mm: layer.std,
@@ -290,7 +250,7 @@ mod tests {
                 rest_m: 4.0,
             },
         ];
-        let e = stretch_error(&c);
+        let e = strain(&c);
         assert!((e.mean - 0.1).abs() < 1e-6, "{e:?}");
         assert!((e.max - 0.2).abs() < 1e-6, "{e:?}");
         assert!((e.p99 - 0.2).abs() < 1e-6, "{e:?}");

@@ -31,6 +31,11 @@ pub struct DrapeArgs {
     /// Render the draped scene offscreen to this PNG (1280x960).
     #[arg(long)]
     screenshot: Option<PathBuf>,
+    /// Simulate until the garment is at rest (every particle slower than 2 cm/s for 1 simulated
+    /// second, or all asleep) or MAX_SIMULATED_S seconds have been simulated (default 30);
+    /// replaces --frames.
+    #[arg(long, value_name = "MAX_SIMULATED_S", num_args = 0..=1, default_missing_value = "30")]
+    until_rest: Option<f64>,
 }
 
 /// Runs `tryon drape`.
@@ -52,8 +57,23 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
     let mut diverged = false;
     let body_box = scene.body.aabb();
     let limit = body_box.padded(body_box.size().max_element().max(0.1) * 3.0);
-    for f in 0..a.frames {
+    if let Some(cap) = a.until_rest {
+        if !(cap.is_finite() && cap > 0.0) {
+            anyhow::bail!("--until-rest {cap}: the cap must be a positive number of simulated seconds");
+        }
+    }
+    let frames = match a.until_rest {
+        Some(cap) => (cap / params.frame_dt_s as f64).ceil() as u32,
+        None => a.frames,
+    };
+    let mut rest_tracker = tryon::sim::RestTracker::default();
+    let mut rest = report::RestInfo::default();
+    let mut frame_ms = Vec::with_capacity(frames as usize);
+    let loop_start = Instant::now();
+    for f in 0..frames {
+        let t0 = Instant::now();
         last = sim.step_frame();
+        frame_ms.push(t0.elapsed().as_secs_f64() * 1e3);
         if last.stopped {
             diverged = true;
             eprintln!(
@@ -72,10 +92,25 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
         }
         if a.progress > 0 && (f + 1) % a.progress == 0 {
             eprintln!(
-                "frame {:>5}  contacts {:>6}  substeps {:>4}  collision {:.2} ms  cloth {:.2} ms  KE {:.3e} J  max speed {:.2} m/s  seam gap {:.1} mm",
-                f + 1, last.particles_in_contact, last.substeps, last.collision_ms, last.cloth_ms, sim.cloth.kinetic_energy(), sim.cloth.max_speed(), sim.cloth.max_seam_gap_m() * 1e3
+                "frame {:>5}  contacts {:>6}  substeps {:>4}  iterations {:>4}  collision {:.2} ms  cloth {:.2} ms  KE {:.3e} J  max speed {:.2} m/s  seam gap {:.1} mm",
+                f + 1, last.particles_in_contact, last.substeps, last.iterations, last.collision_ms, last.cloth_ms, sim.cloth.kinetic_energy(), sim.cloth.max_speed(), sim.cloth.max_seam_gap_m() * 1e3
             );
         }
+        let still = rest_tracker.update(&sim.cloth.pos, params.frame_dt_s);
+        if a.until_rest.is_some() && (still || sim.at_rest()) {
+            rest.reached = true;
+            break;
+        }
+    }
+    rest.simulated_s = sim.time_s;
+    rest.wall_s = loop_start.elapsed().as_secs_f64();
+    if a.until_rest.is_some() {
+        eprintln!(
+            "tryon: {} after {:.2} s simulated, {:.2} s wall",
+            if rest.reached { "at rest" } else { "NOT at rest" },
+            rest.simulated_s,
+            rest.wall_s
+        );
     }
     let exact = ExactBody::new(&scene.body);
     let acc = report::measure(&exact, &body_box, &sim.cloth, params.epsilon_m);
@@ -88,6 +123,10 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
         tryon::params::Integrator::Xpbd => (
             params.frame_dt_s / params.xpbd_substeps as f32,
             params.xpbd_substeps,
+        ),
+        tryon::params::Integrator::Pd => (
+            params.frame_dt_s / params.pd_substeps as f32,
+            params.pd_substeps,
         ),
     };
     let cb = sim.cloth.aabb();
@@ -122,12 +161,16 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
             wall: wall.elapsed().as_secs_f64() * 1e3,
             paper_bunny_collision_per_step: 5.45,
             paper_bunny_cloth_per_step: 54.6,
+            frame_p50: report::quantile(&frame_ms, 0.5),
+            frame_p95: report::quantile(&frame_ms, 0.95),
         },
         penetrating_particles: acc.penetrating_particles,
         max_penetration_mm: acc.max_penetration_mm,
         contact_distance_mm: acc.contact_distance_mm,
         contact_layer_mm: report::contact_layer(&exact, &sim.cloth),
         max_seam_gap_mm: sim.cloth.max_seam_gap_m() as f64 * 1e3,
+        strain: report::strain(&sim.cloth),
+        rest,
         contacts_last_frame: last.particles_in_contact,
         degenerate_contacts: sim.totals.degenerate,
         nan: sim.cloth.has_nan(),

@@ -5,6 +5,7 @@
 
 pub mod layout;
 pub mod order;
+pub mod pd;
 pub mod sheet;
 pub mod sleep;
 pub mod springs;

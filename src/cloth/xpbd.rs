@@ -86,7 +86,7 @@ pub struct XpbdSolver {
 }
 
 /// FNV-1a over 32-bit words.
-fn fingerprint(cloth: &Cloth) -> u64 {
+pub(super) fn fingerprint(cloth: &Cloth) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut eat = |w: u32| {
         h ^= w as u64;

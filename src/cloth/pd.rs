@@ -1,0 +1,404 @@
+//! The large-step integrator: Projective Dynamics (Bouaziz et al. 2014), a local-global solve
+//! of implicit Euler behind the same springs and collision, because explicit Euler needs ~142
+//! substeps a frame on the default t-shirt and XPBD 20 (issue "Drape in real time").
+//!
+//! Each frame is split into `pd_substeps` steps of `h = frame_dt_s / n`. One step:
+//!
+//! 1. prediction: `v ← v / (1 + h·drag)`, `P' = P`, `y = P + h v + h² g·ease` (pinned: `y = P`);
+//! 2. up to `pd_iterations` local-global iterations on the implicit-Euler energy
+//!    `Σ m/(2h²) |x − y|² + Σ_c w_c/2 |x_j − x_i − p_c|²`, `w_c` the spring's stiffness:
+//!    - local: each constraint's projection `p_c` from the current iterate `d = x_j − x_i`:
+//!      stretch springs (tension only) `p = L d/|d|` when `|d| > L`, else `p = d` (no force);
+//!      bend springs (compression only) `p = L d/|d|` when `|d| < L`, else `p = d`; seams
+//!      (zero rest length, force clamped at `seam_max_force_n` like the explicit seam spring)
+//!      `p = d · max(0, 1 − f_max / (k |d|))`, so the force `w (d − p)` is `min(k|d|, f_max)`
+//!      along `d` exactly;
+//!    - global: `(M/h² + Σ_c w_c A_cᵀA_c) x = M y / h² + Σ_c w_c A_cᵀ p_c`, one matrix for the
+//!      three coordinates, prefactored once per topology and step with faer's sparse LLᵀ
+//!      (supernodal, AMD-ordered, serial: bit-identical whatever the thread count). It is
+//!      solved for the change `Δ = x_new − x` (right-hand side: the energy's negative gradient
+//!      at `x`) so that single precision, twice as fast as double, loses digits of the change
+//!      only, never of the position;
+//!    - Chebyshev acceleration of the iterates (Wang 2015) and an early exit once the largest
+//!      change of an iteration is under [`TOLERANCE_M`];
+//! 3. `v = (x − P') / h`, `P = x`;
+//! 4. the same `collide::collide_particles` as the other integrators, continuous between `P'`
+//!    and the solved `P`, which moves colliding particles and adjusts their velocity.
+//!
+//! The matrix does not depend on which springs are active: a spring outside its active side
+//! projects onto its current length and so contributes no force at the fixed point. Implicit
+//! Euler damps on its own; the springs' explicit damping coefficients are not used. While a
+//! garment is being placed (the first [`SETTLE_S`] simulated seconds) an extra drag that fades
+//! linearly to zero settles it quickly; after that only `air_drag_per_s` acts, so the cloth at
+//! rest answers a change as freely as without it.
+
+use super::Cloth;
+use crate::params::SimParams;
+use faer::linalg::solvers::Solve;
+use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{MatMut, Side};
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// An iteration whose largest particle move is under this ends the step's solve, metres.
+pub const TOLERANCE_M: f32 = 2e-5;
+/// Spectral radius estimate of the local-global iteration used by the Chebyshev weights.
+pub const CHEBYSHEV_RHO: f64 = 0.9;
+/// Pinned particles get their mass multiplied by this in the matrix (they stay put).
+const PIN_MASS_FACTOR: f64 = 1e6;
+/// Simulated seconds of the placement phase with extra drag (see the module docs).
+pub const SETTLE_S: f64 = 2.0;
+/// Extra drag at the start of the placement phase, per second (fades to zero at `SETTLE_S`).
+pub const SETTLE_DRAG_PER_S: f32 = 6.0;
+/// Constraints per parallel task of the local step.
+const CHUNK: usize = 4096;
+/// Shortest constraint length that still has a direction, metres.
+const MIN_LEN_M: f32 = 1e-9;
+/// Marks an incident entry whose particle is the constraint's second end.
+const J_END: u32 = 1 << 31;
+
+/// Which side of its rest length a constraint acts on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    /// Stretch spring: only when longer than rest.
+    Tension,
+    /// Bend spring: only when shorter than rest.
+    Compression,
+    /// Seam: zero rest length, force clamped.
+    Seam,
+}
+
+/// One spring as a PD constraint between particles `i` and `j`.
+#[derive(Debug, Clone, Copy)]
+struct Constraint {
+    i: u32,
+    j: u32,
+    /// Rest length, metres (0 for seams).
+    rest_m: f32,
+    /// Weight: the spring stiffness, newtons per metre.
+    w: f32,
+    kind: Kind,
+}
+
+/// The prefactored system of one topology, parameter set and step, cached between frames.
+pub struct PdSolver {
+    cons: Vec<Constraint>,
+    /// `incident[offsets[i]..offsets[i + 1]]`: constraints touching particle `i`, ascending,
+    /// [`J_END`] set where `i` is the second end.
+    offsets: Vec<u32>,
+    incident: Vec<u32>,
+    /// `m_i / h²` (pinned: times [`PIN_MASS_FACTOR`]), kg/s².
+    mass_h2: Vec<f32>,
+    llt: Llt<u32, f32>,
+    /// What the factor was built for: topology fingerprint, pins, step, stiffnesses.
+    key: (u64, u64, u32, [u32; 4]),
+    /// Scratch: each constraint's `w (p − A x)`, newtons.
+    wp: Vec<Vec3>,
+    /// Scratch: the right-hand side / the solved change, `n × 3` column-major.
+    rhs: Vec<f32>,
+    /// Scratch: the two previous iterates (Chebyshev).
+    prev_iter: Vec<Vec3>,
+    prev_prev: Vec<Vec3>,
+}
+
+impl std::fmt::Debug for PdSolver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PdSolver")
+            .field("constraints", &self.cons.len())
+            .field("particles", &self.mass_h2.len())
+            .finish_non_exhaustive()
+    }
+}
+
+fn pins_hash(cloth: &Cloth) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for (i, &p) in cloth.pinned.iter().enumerate() {
+        if p {
+            h ^= i as u64 + 1;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
+}
+
+fn key_of(cloth: &Cloth, p: &SimParams, h_s: f32) -> (u64, u64, u32, [u32; 4]) {
+    (
+        super::xpbd::fingerprint(cloth),
+        pins_hash(cloth),
+        h_s.to_bits(),
+        [
+            p.stretch_stiffness_n_per_m.to_bits(),
+            p.bend_stiffness_n_per_m.to_bits(),
+            p.seam_stiffness_n_per_m.to_bits(),
+            p.seam_max_force_n.to_bits(),
+        ],
+    )
+}
+
+/// What one step's solve did.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SolveStats {
+    /// Local-global iterations run.
+    pub iterations: u32,
+    /// Largest particle move of the last iteration, metres.
+    pub last_change_m: f32,
+}
+
+impl PdSolver {
+    /// Builds the constraints of `cloth` under `p` and factors the system matrix for steps of
+    /// `h_s` seconds. Springs with zero stiffness are left out. Fails only if the matrix cannot
+    /// be factored (it is positive definite for positive masses, so: out of memory).
+    pub fn new(cloth: &Cloth, p: &SimParams, h_s: f32) -> Result<PdSolver, String> {
+        let n = cloth.len();
+        let valid = |i: u32, j: u32| i != j && (i as usize) < n && (j as usize) < n;
+        let mut cons = Vec::with_capacity(cloth.stretch.len() + cloth.bend.len() + cloth.seams.len());
+        let mut push = |i: u32, j: u32, rest_m: f32, w: f32, kind: Kind| {
+            if w > 0.0 && w.is_finite() && valid(i, j) {
+                cons.push(Constraint { i, j, rest_m, w, kind });
+            }
+        };
+        for s in &cloth.stretch {
+            push(s.i, s.j, s.rest_m, p.stretch_stiffness_n_per_m, Kind::Tension);
+        }
+        for s in &cloth.bend {
+            push(s.i, s.j, s.rest_m, p.bend_stiffness_n_per_m, Kind::Compression);
+        }
+        for &[i, j] in &cloth.seams {
+            push(i, j, 0.0, p.seam_stiffness_n_per_m, Kind::Seam);
+        }
+        // per-particle incidence, ascending constraint order
+        let mut count = vec![0u32; n + 1];
+        for c in &cons {
+            count[c.i as usize + 1] += 1;
+            count[c.j as usize + 1] += 1;
+        }
+        for k in 0..n {
+            count[k + 1] += count[k];
+        }
+        let offsets = count;
+        let mut fill = offsets.clone();
+        let mut incident = vec![0u32; 2 * cons.len()];
+        for (k, c) in cons.iter().enumerate() {
+            for (v, tag) in [(c.i, 0), (c.j, J_END)] {
+                incident[fill[v as usize] as usize] = k as u32 | tag;
+                fill[v as usize] += 1;
+            }
+        }
+        let inv_h2 = 1.0 / (h_s as f64 * h_s as f64);
+        let mass_h2: Vec<f64> = cloth
+            .mass
+            .iter()
+            .zip(&cloth.pinned)
+            .map(|(&m, &pin)| m as f64 * inv_h2 * if pin { PIN_MASS_FACTOR } else { 1.0 })
+            .collect();
+        let mass_h2_f32: Vec<f32> = mass_h2.iter().map(|&m| m as f32).collect();
+        // the matrix: diagonal masses plus each constraint's Laplacian block, duplicates summed
+        let mut entries: Vec<(u32, u32, f64)> = Vec::with_capacity(n + 4 * cons.len());
+        entries.extend(mass_h2.iter().enumerate().map(|(i, &m)| (i as u32, i as u32, m)));
+        for c in &cons {
+            let w = c.w as f64;
+            entries.push((c.i, c.i, w));
+            entries.push((c.j, c.j, w));
+            entries.push((c.i, c.j, -w));
+            entries.push((c.j, c.i, -w));
+        }
+        entries.sort_unstable_by_key(|&(r, c, _)| (c, r));
+        let mut summed: Vec<Triplet<u32, u32, f64>> = Vec::with_capacity(entries.len() / 2);
+        for (r, c, v) in entries {
+            match summed.last_mut() {
+                Some(t) if t.row == r && t.col == c => t.val += v,
+                _ => summed.push(Triplet::new(r, c, v)),
+            }
+        }
+        let triplets: Vec<Triplet<u32, u32, f32>> = summed
+            .iter()
+            .map(|t| Triplet::new(t.row, t.col, t.val as f32))
+            .collect();
+        let a = SparseColMat::<u32, f32>::try_new_from_triplets(n, n, &triplets)
+            .map_err(|e| format!("projective dynamics matrix: {e:?}"))?;
+        let symbolic = SymbolicLlt::try_new(a.symbolic(), Side::Lower)
+            .map_err(|e| format!("projective dynamics ordering: {e:?}"))?;
+        let t0 = std::time::Instant::now();
+        let llt = Llt::try_new_with_symbolic(symbolic, a.as_ref(), Side::Lower)
+            .map_err(|e| format!("projective dynamics factorisation: {e:?}"))?;
+        if std::env::var_os("PD_PROF").is_some() {
+            eprintln!("pd factor: n {n}, A nnz {}, numeric {:.1} ms", triplets.len(), t0.elapsed().as_secs_f64()*1e3);
+        }
+        Ok(PdSolver {
+            wp: vec![Vec3::ZERO; cons.len()],
+            cons,
+            offsets,
+            incident,
+            mass_h2: mass_h2_f32,
+            llt,
+            key: key_of(cloth, p, h_s),
+            rhs: vec![0.0; 3 * n],
+            prev_iter: vec![Vec3::ZERO; n],
+            prev_prev: vec![Vec3::ZERO; n],
+        })
+    }
+
+    /// True when this factor was built for `cloth`'s topology, masses and pins, for `p`'s
+    /// stiffnesses and for steps of `h_s` seconds.
+    pub fn fits(&self, cloth: &Cloth, p: &SimParams, h_s: f32) -> bool {
+        self.key == key_of(cloth, p, h_s)
+    }
+
+    /// Number of constraints.
+    pub fn constraint_count(&self) -> usize {
+        self.cons.len()
+    }
+
+    /// The local step: every constraint's `w (p − A x)` from the iterate `x` (in parallel; each
+    /// writes only its own entry).
+    fn local(&mut self, x: &[Vec3], p: &SimParams) {
+        let (k_seam, f_max) = (p.seam_stiffness_n_per_m, p.seam_max_force_n);
+        self.wp
+            .par_chunks_mut(CHUNK)
+            .zip(self.cons.par_chunks(CHUNK))
+            .for_each(|(out, cons)| {
+                for (o, c) in out.iter_mut().zip(cons) {
+                    let d = x[c.j as usize] - x[c.i as usize];
+                    let len = d.length();
+                    let q = match c.kind {
+                        Kind::Tension if len > c.rest_m => d * (c.rest_m / len),
+                        Kind::Compression if len < c.rest_m && len > MIN_LEN_M => {
+                            d * (c.rest_m / len)
+                        }
+                        Kind::Seam if len > MIN_LEN_M => {
+                            d * (1.0 - f_max / (k_seam * len)).max(0.0)
+                        }
+                        _ => d,
+                    };
+                    *o = c.w * (q - d);
+                }
+            });
+    }
+
+    /// The right-hand side of the change, `M (y − x) / h² + Σ w Aᵀ (p − A x)` (the negative
+    /// gradient of the step's energy at `x`), gathered per particle in a fixed order.
+    fn gather(&mut self, x: &[Vec3], y: &[Vec3]) {
+        let n = y.len();
+        let (cx, rest) = self.rhs.split_at_mut(n);
+        let (cy, cz) = rest.split_at_mut(n);
+        let (offsets, incident, wp, mass_h2) = (&self.offsets, &self.incident, &self.wp, &self.mass_h2);
+        cx.par_chunks_mut(CHUNK)
+            .zip(cy.par_chunks_mut(CHUNK))
+            .zip(cz.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(ci, ((cx, cy), cz))| {
+                for k in 0..cx.len() {
+                    let i = ci * CHUNK + k;
+                    let mut b = mass_h2[i] * (y[i] - x[i]);
+                    for &e in &incident[offsets[i] as usize..offsets[i + 1] as usize] {
+                        let q = wp[(e & !J_END) as usize];
+                        if e & J_END != 0 {
+                            b += q;
+                        } else {
+                            b -= q;
+                        }
+                    }
+                    (cx[k], cy[k], cz[k]) = (b.x, b.y, b.z);
+                }
+            });
+    }
+
+    /// Solves one implicit-Euler step: `x` holds the initial iterate on entry (the prediction
+    /// `y`) and the solution on return. At most `max_iterations` local-global iterations.
+    pub fn solve(&mut self, x: &mut [Vec3], y: &[Vec3], p: &SimParams, max_iterations: u32) -> SolveStats {
+        let n = x.len();
+        let mut stats = SolveStats::default();
+        if n == 0 || self.mass_h2.len() != n {
+            return stats;
+        }
+        self.prev_prev.copy_from_slice(x);
+        let mut omega = 1.0f64;
+        let prof = std::env::var_os("PD_PROF").is_some();
+        for k in 0..max_iterations.max(1) {
+            let t0 = std::time::Instant::now();
+            self.local(x, p);
+            let t1 = std::time::Instant::now();
+            self.gather(x, y);
+            let t2 = std::time::Instant::now();
+            self.llt.solve_in_place(MatMut::from_column_major_slice_mut(&mut self.rhs, n, 3));
+            if prof {
+                eprintln!("pd it {k}: local {:.3} gather {:.3} solve {:.3} ms", (t1-t0).as_secs_f64()*1e3, (t2-t1).as_secs_f64()*1e3, t2.elapsed().as_secs_f64()*1e3);
+            }
+            // Chebyshev weights: ω₁ = 1, ω₂ = 2 / (2 − ρ²), ωₖ₊₁ = 4 / (4 − ρ² ωₖ)
+            let rho: f64 = std::env::var("PD_RHO").ok().and_then(|v| v.parse().ok()).unwrap_or(CHEBYSHEV_RHO);
+            let rho2 = rho * rho;
+            omega = match k {
+                0 => 1.0,
+                1 => 2.0 / (2.0 - rho2),
+                _ => 4.0 / (4.0 - rho2 * omega),
+            };
+            let (sx, rest) = self.rhs.split_at(n);
+            let (sy, sz) = rest.split_at(n);
+            self.prev_iter.copy_from_slice(x);
+            let mut change = 0.0f32;
+            for i in 0..n {
+                let solved = x[i] + Vec3::new(sx[i], sy[i], sz[i]);
+                let older = self.prev_prev[i];
+                let next = if omega == 1.0 {
+                    solved
+                } else {
+                    older + (solved - older) * omega as f32
+                };
+                change = change.max(next.distance_squared(x[i]));
+                x[i] = next;
+            }
+            std::mem::swap(&mut self.prev_prev, &mut self.prev_iter);
+            stats.iterations = k + 1;
+            stats.last_change_m = change.sqrt();
+            if prof {
+                eprintln!("pd it {k}: change {:.3e} m", stats.last_change_m);
+            }
+            if stats.last_change_m < TOLERANCE_M {
+                break;
+            }
+        }
+        stats
+    }
+}
+
+/// Step 1: prediction. `v ← v / (1 + h·drag)`, `P' = P`, returns `y = P + h v + h² g·ease` into
+/// `y` (pinned particles: `y = P`, zero velocity). `extra_drag_per_s` is the placement phase's.
+pub fn predict(cloth: &mut Cloth, p: &SimParams, h_s: f32, gravity_scale: f32, extra_drag_per_s: f32, y: &mut Vec<Vec3>) {
+    let g = Vec3::new(0.0, -p.gravity_m_per_s2 * gravity_scale, 0.0);
+    let damp = 1.0 / (1.0 + h_s * (p.air_drag_per_s + extra_drag_per_s));
+    y.clear();
+    for i in 0..cloth.len() {
+        cloth.prev[i] = cloth.pos[i];
+        if cloth.pinned[i] {
+            cloth.vel[i] = Vec3::ZERO;
+            y.push(cloth.pos[i]);
+            continue;
+        }
+        cloth.vel[i] *= damp;
+        y.push(cloth.pos[i] + h_s * cloth.vel[i] + h_s * h_s * g);
+    }
+}
+
+/// Extra drag of the placement phase at simulated time `t_s` (see the module docs), per second.
+pub fn settle_drag_per_s(t_s: f64) -> f32 {
+    if t_s >= SETTLE_S {
+        0.0
+    } else {
+        SETTLE_DRAG_PER_S * (1.0 - t_s / SETTLE_S) as f32
+    }
+}
+
+/// Step 3: `v = (x − P') / h`, `P = x` (pinned particles stay with zero velocity).
+pub fn finish(cloth: &mut Cloth, x: &[Vec3], h_s: f32) {
+    let inv_h = 1.0 / h_s;
+    for i in 0..cloth.len() {
+        if cloth.pinned[i] {
+            cloth.pos[i] = cloth.prev[i];
+            cloth.vel[i] = Vec3::ZERO;
+        } else {
+            cloth.pos[i] = x[i];
+            cloth.vel[i] = (x[i] - cloth.prev[i]) * inv_h;
+        }
+    }
+}
