@@ -367,10 +367,9 @@ impl Simulation {
     fn step_frame_pd(&mut self) -> FrameStats {
         use crate::cloth::{pd, xpbd};
         let p = &self.params;
+        let (steps, iterations) = pd::schedule(&self.cloth, p, self.time_s);
         // the divergence guard halves the step by doubling the steps
-        let n = p
-            .pd_substeps
-            .max(1)
+        let n = steps
             .saturating_mul(1u32 << self.guard_halvings().min(16))
             .min(crate::cloth::step::MAX_SUBSTEPS);
         let h = p.frame_dt_s / n as f32;
@@ -405,9 +404,16 @@ impl Simulation {
                 1.0
             };
             let t1 = Instant::now();
-            pd::predict(&mut self.cloth, p, h, ease, pd::settle_drag_per_s(t), &mut y);
+            pd::predict(
+                &mut self.cloth,
+                p,
+                h,
+                ease,
+                pd::settle_drag_per_s(t),
+                &mut y,
+            );
             x.clone_from(&y);
-            let s = solver.solve(&mut x, &y, p, p.pd_iterations);
+            let s = solver.solve(&mut x, &y, p, iterations);
             pd::finish(&mut self.cloth, &x, h);
             let t2 = Instant::now();
             let c = xpbd::collide(&mut self.cloth, &self.maps, p);

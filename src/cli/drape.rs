@@ -59,7 +59,9 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
     let limit = body_box.padded(body_box.size().max_element().max(0.1) * 3.0);
     if let Some(cap) = a.until_rest {
         if !(cap.is_finite() && cap > 0.0) {
-            anyhow::bail!("--until-rest {cap}: the cap must be a positive number of simulated seconds");
+            anyhow::bail!(
+                "--until-rest {cap}: the cap must be a positive number of simulated seconds"
+            );
         }
     }
     let frames = match a.until_rest {
@@ -92,8 +94,8 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
         }
         if a.progress > 0 && (f + 1) % a.progress == 0 {
             eprintln!(
-                "frame {:>5}  contacts {:>6}  substeps {:>4}  iterations {:>4}  collision {:.2} ms  cloth {:.2} ms  KE {:.3e} J  max speed {:.2} m/s  seam gap {:.1} mm",
-                f + 1, last.particles_in_contact, last.substeps, last.iterations, last.collision_ms, last.cloth_ms, sim.cloth.kinetic_energy(), sim.cloth.max_speed(), sim.cloth.max_seam_gap_m() * 1e3
+                "frame {:>5}  contacts {:>6}  substeps {:>4}  iterations {:>4}  collision {:.2} ms  cloth {:.2} ms  KE {:.3e} J  max speed {:.2} m/s  seam gap {:.1} mm  max strain {:.3}",
+                f + 1, last.particles_in_contact, last.substeps, last.iterations, last.collision_ms, last.cloth_ms, sim.cloth.kinetic_energy(), sim.cloth.max_speed(), sim.cloth.max_seam_gap_m() * 1e3, report::strain(&sim.cloth).max
             );
         }
         let still = rest_tracker.update(&sim.cloth.pos, params.frame_dt_s);
@@ -107,7 +109,11 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
     if a.until_rest.is_some() {
         eprintln!(
             "tryon: {} after {:.2} s simulated, {:.2} s wall",
-            if rest.reached { "at rest" } else { "NOT at rest" },
+            if rest.reached {
+                "at rest"
+            } else {
+                "NOT at rest"
+            },
             rest.simulated_s,
             rest.wall_s
         );

@@ -2,7 +2,8 @@
 //! of implicit Euler behind the same springs and collision, because explicit Euler needs ~142
 //! substeps a frame on the default t-shirt and XPBD 20 (issue "Drape in real time").
 //!
-//! Each frame is split into `pd_substeps` steps of `h = frame_dt_s / n`. One step:
+//! Each frame is split into `n` steps of `h = frame_dt_s / n` (`pd_substeps`, or more while a
+//! garment is being placed: [`schedule`]). One step:
 //!
 //! 1. prediction: `v ← v / (1 + h·drag)`, `P' = P`, `y = P + h v + h² g·ease` (pinned: `y = P`);
 //! 2. up to `pd_iterations` local-global iterations on the implicit-Euler energy
@@ -27,10 +28,11 @@
 //!
 //! The matrix does not depend on which springs are active: a spring outside its active side
 //! projects onto its current length and so contributes no force at the fixed point. Implicit
-//! Euler damps on its own; the springs' explicit damping coefficients are not used. While a
-//! garment is being placed (the first [`SETTLE_S`] simulated seconds) an extra drag that fades
-//! linearly to zero settles it quickly; after that only `air_drag_per_s` acts, so the cloth at
-//! rest answers a change as freely as without it.
+//! Euler damps on its own; the springs' explicit damping coefficients are not used. During the
+//! first [`SETTLE_S`] simulated seconds (the settling phase) an extra drag that fades linearly
+//! to zero settles the garment quickly; after that only `air_drag_per_s` acts, so the cloth at
+//! rest answers a change as freely as without it. A garment still being placed (torn sewn
+//! edges) takes more, smaller steps ([`schedule`]).
 
 use super::Cloth;
 use crate::params::SimParams;
@@ -42,15 +44,25 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 /// An iteration whose largest particle move is under this ends the step's solve, metres.
-pub const TOLERANCE_M: f32 = 2e-5;
+pub const TOLERANCE_M: f32 = 1e-4;
 /// Spectral radius estimate of the local-global iteration used by the Chebyshev weights.
 pub const CHEBYSHEV_RHO: f64 = 0.9;
 /// Pinned particles get their mass multiplied by this in the matrix (they stay put).
 const PIN_MASS_FACTOR: f64 = 1e6;
-/// Simulated seconds of the placement phase with extra drag (see the module docs).
+/// Simulated seconds of the settling phase with extra drag (see the module docs).
 pub const SETTLE_S: f64 = 2.0;
-/// Extra drag at the start of the placement phase, per second (fades to zero at `SETTLE_S`).
+/// Extra drag at the start of the settling phase, per second (fades to zero at `SETTLE_S`).
 pub const SETTLE_DRAG_PER_S: f32 = 6.0;
+/// A stretch spring longer than `1 +` this times its rest length is torn: it marks a garment
+/// still being placed (sewn seams pulled across the body), see [`schedule`].
+pub const PLACEMENT_STRAIN: f32 = 1.0;
+/// The placement phase lasts while more than this fraction of the stretch springs is torn (a
+/// few edges caught on the body do not hold it).
+pub const PLACEMENT_TORN_FRACTION: f32 = 0.0;
+/// The placement phase ends after this many simulated seconds in any case.
+pub const PLACEMENT_MAX_S: f64 = 0.5;
+/// Steps per frame (one local-global iteration each) in the placement phase.
+pub const PLACEMENT_STEPS: u32 = 16;
 /// Constraints per parallel task of the local step.
 const CHUNK: usize = 4096;
 /// Shortest constraint length that still has a direction, metres.
@@ -152,17 +164,36 @@ impl PdSolver {
     pub fn new(cloth: &Cloth, p: &SimParams, h_s: f32) -> Result<PdSolver, String> {
         let n = cloth.len();
         let valid = |i: u32, j: u32| i != j && (i as usize) < n && (j as usize) < n;
-        let mut cons = Vec::with_capacity(cloth.stretch.len() + cloth.bend.len() + cloth.seams.len());
+        let mut cons =
+            Vec::with_capacity(cloth.stretch.len() + cloth.bend.len() + cloth.seams.len());
         let mut push = |i: u32, j: u32, rest_m: f32, w: f32, kind: Kind| {
             if w > 0.0 && w.is_finite() && valid(i, j) {
-                cons.push(Constraint { i, j, rest_m, w, kind });
+                cons.push(Constraint {
+                    i,
+                    j,
+                    rest_m,
+                    w,
+                    kind,
+                });
             }
         };
         for s in &cloth.stretch {
-            push(s.i, s.j, s.rest_m, p.stretch_stiffness_n_per_m, Kind::Tension);
+            push(
+                s.i,
+                s.j,
+                s.rest_m,
+                p.stretch_stiffness_n_per_m,
+                Kind::Tension,
+            );
         }
         for s in &cloth.bend {
-            push(s.i, s.j, s.rest_m, p.bend_stiffness_n_per_m, Kind::Compression);
+            push(
+                s.i,
+                s.j,
+                s.rest_m,
+                p.bend_stiffness_n_per_m,
+                Kind::Compression,
+            );
         }
         for &[i, j] in &cloth.seams {
             push(i, j, 0.0, p.seam_stiffness_n_per_m, Kind::Seam);
@@ -195,7 +226,12 @@ impl PdSolver {
         let mass_h2_f32: Vec<f32> = mass_h2.iter().map(|&m| m as f32).collect();
         // the matrix: diagonal masses plus each constraint's Laplacian block, duplicates summed
         let mut entries: Vec<(u32, u32, f64)> = Vec::with_capacity(n + 4 * cons.len());
-        entries.extend(mass_h2.iter().enumerate().map(|(i, &m)| (i as u32, i as u32, m)));
+        entries.extend(
+            mass_h2
+                .iter()
+                .enumerate()
+                .map(|(i, &m)| (i as u32, i as u32, m)),
+        );
         for c in &cons {
             let w = c.w as f64;
             entries.push((c.i, c.i, w));
@@ -219,12 +255,8 @@ impl PdSolver {
             .map_err(|e| format!("projective dynamics matrix: {e:?}"))?;
         let symbolic = SymbolicLlt::try_new(a.symbolic(), Side::Lower)
             .map_err(|e| format!("projective dynamics ordering: {e:?}"))?;
-        let t0 = std::time::Instant::now();
         let llt = Llt::try_new_with_symbolic(symbolic, a.as_ref(), Side::Lower)
             .map_err(|e| format!("projective dynamics factorisation: {e:?}"))?;
-        if std::env::var_os("PD_PROF").is_some() {
-            eprintln!("pd factor: n {n}, A nnz {}, numeric {:.1} ms", triplets.len(), t0.elapsed().as_secs_f64()*1e3);
-        }
         Ok(PdSolver {
             wp: vec![Vec3::ZERO; cons.len()],
             cons,
@@ -282,7 +314,8 @@ impl PdSolver {
         let n = y.len();
         let (cx, rest) = self.rhs.split_at_mut(n);
         let (cy, cz) = rest.split_at_mut(n);
-        let (offsets, incident, wp, mass_h2) = (&self.offsets, &self.incident, &self.wp, &self.mass_h2);
+        let (offsets, incident, wp, mass_h2) =
+            (&self.offsets, &self.incident, &self.wp, &self.mass_h2);
         cx.par_chunks_mut(CHUNK)
             .zip(cy.par_chunks_mut(CHUNK))
             .zip(cz.par_chunks_mut(CHUNK))
@@ -306,7 +339,13 @@ impl PdSolver {
 
     /// Solves one implicit-Euler step: `x` holds the initial iterate on entry (the prediction
     /// `y`) and the solution on return. At most `max_iterations` local-global iterations.
-    pub fn solve(&mut self, x: &mut [Vec3], y: &[Vec3], p: &SimParams, max_iterations: u32) -> SolveStats {
+    pub fn solve(
+        &mut self,
+        x: &mut [Vec3],
+        y: &[Vec3],
+        p: &SimParams,
+        max_iterations: u32,
+    ) -> SolveStats {
         let n = x.len();
         let mut stats = SolveStats::default();
         if n == 0 || self.mass_h2.len() != n {
@@ -314,20 +353,20 @@ impl PdSolver {
         }
         self.prev_prev.copy_from_slice(x);
         let mut omega = 1.0f64;
-        let prof = std::env::var_os("PD_PROF").is_some();
         for k in 0..max_iterations.max(1) {
-            let t0 = std::time::Instant::now();
             self.local(x, p);
-            let t1 = std::time::Instant::now();
             self.gather(x, y);
-            let t2 = std::time::Instant::now();
-            self.llt.solve_in_place(MatMut::from_column_major_slice_mut(&mut self.rhs, n, 3));
-            if prof {
-                eprintln!("pd it {k}: local {:.3} gather {:.3} solve {:.3} ms", (t1-t0).as_secs_f64()*1e3, (t2-t1).as_secs_f64()*1e3, t2.elapsed().as_secs_f64()*1e3);
-            }
+            // x and y on one thread, z on another: the split is fixed, so the arithmetic of each
+            // column is the same whatever the thread count
+            let (xy, z) = self.rhs.split_at_mut(2 * n);
+            let llt = &self.llt;
+            rayon::join(
+                || llt.solve_in_place(MatMut::from_column_major_slice_mut(xy, n, 2)),
+                || llt.solve_in_place(MatMut::from_column_major_slice_mut(z, n, 1)),
+            );
+
             // Chebyshev weights: ω₁ = 1, ω₂ = 2 / (2 − ρ²), ωₖ₊₁ = 4 / (4 − ρ² ωₖ)
-            let rho: f64 = std::env::var("PD_RHO").ok().and_then(|v| v.parse().ok()).unwrap_or(CHEBYSHEV_RHO);
-            let rho2 = rho * rho;
+            let rho2 = CHEBYSHEV_RHO * CHEBYSHEV_RHO;
             omega = match k {
                 0 => 1.0,
                 1 => 2.0 / (2.0 - rho2),
@@ -351,9 +390,6 @@ impl PdSolver {
             std::mem::swap(&mut self.prev_prev, &mut self.prev_iter);
             stats.iterations = k + 1;
             stats.last_change_m = change.sqrt();
-            if prof {
-                eprintln!("pd it {k}: change {:.3e} m", stats.last_change_m);
-            }
             if stats.last_change_m < TOLERANCE_M {
                 break;
             }
@@ -363,8 +399,15 @@ impl PdSolver {
 }
 
 /// Step 1: prediction. `v ← v / (1 + h·drag)`, `P' = P`, returns `y = P + h v + h² g·ease` into
-/// `y` (pinned particles: `y = P`, zero velocity). `extra_drag_per_s` is the placement phase's.
-pub fn predict(cloth: &mut Cloth, p: &SimParams, h_s: f32, gravity_scale: f32, extra_drag_per_s: f32, y: &mut Vec<Vec3>) {
+/// `y` (pinned particles: `y = P`, zero velocity). `extra_drag_per_s` is the settling phase's.
+pub fn predict(
+    cloth: &mut Cloth,
+    p: &SimParams,
+    h_s: f32,
+    gravity_scale: f32,
+    extra_drag_per_s: f32,
+    y: &mut Vec<Vec3>,
+) {
     let g = Vec3::new(0.0, -p.gravity_m_per_s2 * gravity_scale, 0.0);
     let damp = 1.0 / (1.0 + h_s * (p.air_drag_per_s + extra_drag_per_s));
     y.clear();
@@ -380,7 +423,37 @@ pub fn predict(cloth: &mut Cloth, p: &SimParams, h_s: f32, gravity_scale: f32, e
     }
 }
 
-/// Extra drag of the placement phase at simulated time `t_s` (see the module docs), per second.
+/// Fraction of `cloth`'s stretch springs strained beyond [`PLACEMENT_STRAIN`].
+pub fn torn_fraction(cloth: &Cloth) -> f32 {
+    let torn = cloth
+        .stretch
+        .iter()
+        .filter(|s| {
+            let len = cloth.pos[s.i as usize].distance(cloth.pos[s.j as usize]);
+            len > (1.0 + PLACEMENT_STRAIN) * s.rest_m
+        })
+        .count();
+    torn as f32 / cloth.stretch.len().max(1) as f32
+}
+
+/// Steps per frame and local-global iterations per step for `cloth` under `p` at simulated time
+/// `t_s`, before the divergence guard's halvings: `pd_substeps` × `pd_iterations`, except while
+/// a garment is being placed (before [`PLACEMENT_MAX_S`], with more than
+/// [`PLACEMENT_TORN_FRACTION`] of its stretch springs torn): then [`PLACEMENT_STEPS`] steps of
+/// one iteration. A large step pulls a torn edge's two ends straight at each other, through
+/// where the body is, and the continuous collision stops them on the wrong side of an arm
+/// instead of letting them wrap around it. Measured on the default t-shirt: without the
+/// placement steps the largest strain stays at 12 and the p99 strain at rest at 0.55.
+pub fn schedule(cloth: &Cloth, p: &SimParams, t_s: f64) -> (u32, u32) {
+    let base = (p.pd_substeps.max(1), p.pd_iterations.max(1));
+    if t_s < PLACEMENT_MAX_S && torn_fraction(cloth) > PLACEMENT_TORN_FRACTION {
+        (PLACEMENT_STEPS.max(base.0), 1)
+    } else {
+        base
+    }
+}
+
+/// Extra drag of the settling phase at simulated time `t_s` (see the module docs), per second.
 pub fn settle_drag_per_s(t_s: f64) -> f32 {
     if t_s >= SETTLE_S {
         0.0
@@ -400,5 +473,101 @@ pub fn finish(cloth: &mut Cloth, x: &[Vec3], h_s: f32) {
             cloth.pos[i] = x[i];
             cloth.vel[i] = (x[i] - cloth.prev[i]) * inv_h;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cloth::Spring;
+
+    /// Two particles 1 m apart joined by one spring of rest length 1 m, in the given role.
+    fn pair(role: &str) -> Cloth {
+        let mut c = Cloth::from_mesh(
+            vec![Vec3::ZERO, Vec3::X, Vec3::new(0.5, 1.0, 0.0)],
+            vec![[0, 1, 2]],
+            1.0,
+        );
+        c.stretch.clear();
+        c.bend.clear();
+        c.mass = vec![0.001, 0.001, 0.001];
+        let s = Spring {
+            i: 0,
+            j: 1,
+            rest_m: 1.0,
+        };
+        match role {
+            "stretch" => c.stretch.push(s),
+            "bend" => c.bend.push(s),
+            _ => c.seams.push([0, 1]),
+        }
+        c
+    }
+
+    /// One step with no velocity and no gravity from `x1` (particle 1's position): the new
+    /// distance between the two particles.
+    fn one_step(c: &mut Cloth, x1: Vec3, p: &SimParams, iterations: u32) -> f32 {
+        c.pos[1] = x1;
+        let h = p.frame_dt_s;
+        let mut solver = PdSolver::new(c, p, h).expect("factor");
+        let y = c.pos.clone();
+        let mut x = y.clone();
+        let s = solver.solve(&mut x, &y, p, iterations);
+        assert!(s.iterations >= 1);
+        x[0].distance(x[1])
+    }
+
+    #[test]
+    fn stretch_springs_pull_only_in_tension() {
+        let p = SimParams::default();
+        let mut c = pair("stretch");
+        // stretched 10 %: implicit Euler brings it most of the way back (k h² / m = 17)
+        let len = one_step(&mut c, Vec3::new(1.1, 0.0, 0.0), &p, 50);
+        assert!(len < 1.01 && len >= 1.0 - 1e-4, "{len}");
+        // compressed 10 %: no force, nothing moves
+        let len = one_step(&mut c, Vec3::new(0.9, 0.0, 0.0), &p, 50);
+        assert!((len - 0.9).abs() < 1e-6, "{len}");
+    }
+
+    #[test]
+    fn bend_springs_push_only_in_compression() {
+        let p = SimParams::default();
+        let mut c = pair("bend");
+        let len = one_step(&mut c, Vec3::new(0.9, 0.0, 0.0), &p, 50);
+        assert!(len > 0.9 && len <= 1.0 + 1e-4, "{len}");
+        let len = one_step(&mut c, Vec3::new(1.1, 0.0, 0.0), &p, 50);
+        assert!((len - 1.1).abs() < 1e-6, "{len}");
+    }
+
+    #[test]
+    fn seam_force_is_clamped_like_the_explicit_seam_spring() {
+        let p = SimParams::default();
+        let mut c = pair("seam");
+        // 1 m apart: force clamped at f_max, so each particle (1 g) moves at most
+        // f_max h² / m in one step; converged it moves exactly that
+        let len = one_step(&mut c, Vec3::X, &p, 50);
+        let most = p.seam_max_force_n * p.frame_dt_s * p.frame_dt_s / 0.001;
+        let moved = 0.5 * (1.0 - len);
+        assert!(
+            (moved - most).abs() < 1e-3 * most,
+            "moved {moved} m, clamp allows {most} m"
+        );
+    }
+
+    #[test]
+    fn the_factor_is_rebuilt_when_the_step_or_a_stiffness_changes() {
+        let c = pair("stretch");
+        let p = SimParams::default();
+        let s = PdSolver::new(&c, &p, 0.01).expect("factor");
+        assert!(s.fits(&c, &p, 0.01));
+        assert!(!s.fits(&c, &p, 0.005));
+        let stiffer = SimParams {
+            stretch_stiffness_n_per_m: 120.0,
+            ..p.clone()
+        };
+        assert!(!s.fits(&c, &stiffer, 0.01));
+        // friction does not enter the matrix
+        let slippery = SimParams { friction: 0.1, ..p };
+        assert!(s.fits(&c, &slippery, 0.01));
     }
 }
