@@ -1,6 +1,7 @@
-//! `tryon perf` area `integrator`: the default garment draped with explicit Euler (the paper's
-//! baseline) and with XPBD at several substep counts, time against stretch error and against
-//! collision error (issue "Performance").
+//! `tryon perf` area `integrator`: every integrator side by side, explicit Euler (the paper's
+//! baseline), XPBD at several substep counts and Projective Dynamics, on the default t-shirt and
+//! on a 20k-particle shared GarmentCode pattern (long trousers): time against stretch error and
+//! against collision error (issues "Performance" and "Drape in real time").
 //!
 //! Every variant starts from the same cloth on the same baked maps. Each is timed to a fixed
 //! simulated time (where its errors are measured, so that all variants are compared at the
@@ -29,6 +30,10 @@ const QUICK_MEASURE_AT_S: f64 = 0.25;
 const QUICK_MAX_SIMULATED_S: f64 = 0.5;
 /// XPBD substeps per frame compared.
 pub const XPBD_SUBSTEPS: [u32; 4] = [5, 10, 20, 40];
+/// Projective Dynamics (steps per frame, iterations per step) compared.
+pub const PD_SCHEDULES: [(u32, u32); 3] = [(1, 5), (1, 10), (2, 10)];
+/// The 20k-particle garment of the comparison (21,872 particles), in the shared data folder.
+pub const LARGE_GARMENT: &str = "patterns/garmentcode/pants-long.json";
 /// Everything measured on one cloth state.
 #[derive(Debug, Clone, Copy)]
 struct Errors {
@@ -78,6 +83,7 @@ impl Errors {
 
 /// One variant draped: rows at the measuring time and at rest.
 fn drape(
+    garment: &str,
     label: &str,
     params: &SimParams,
     scene: &Scene,
@@ -140,7 +146,7 @@ fn drape(
     if let Some((w, steps, e)) = &at_measure {
         let (w, steps) = (*w, *steps);
         rows.push(row(
-            format!("tshirt {particles} p, to {measure_at_s:.2} s simulated"),
+            format!("{garment} {particles} p, to {measure_at_s:.2} s simulated"),
             measure_frames,
             w,
             format!(
@@ -156,7 +162,7 @@ fn drape(
     }
     let e = errors(exact, &body_box, &sim.cloth, params);
     rows.push(row(
-        format!("tshirt {particles} p, to rest (cap {max_s:.1} s)"),
+        format!("{garment} {particles} p, to rest (cap {max_s:.1} s)"),
         frames,
         wall_s,
         format!(
@@ -172,14 +178,17 @@ fn drape(
     rows
 }
 
-/// Drapes the bundled t-shirt on the bundled mannequin with explicit Euler and with XPBD at
-/// [`XPBD_SUBSTEPS`], default parameters otherwise.
+/// Drapes the bundled t-shirt and the shared 20k-particle trousers ([`LARGE_GARMENT`], when the
+/// shared data is there) on the bundled mannequin with explicit Euler, XPBD at
+/// [`XPBD_SUBSTEPS`] and Projective Dynamics at [`PD_SCHEDULES`], default parameters otherwise.
+/// `--quick` drapes the t-shirt only, with two XPBD and one PD variant.
 pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
     let base = SimParams::default();
-    let garment = GarmentSpec::Pattern(default_garment_path());
-    let scene = Scene::load(&default_avatar_path(), "m", &garment, &base)?;
-    let maps = bake_cpu(&scene.body, base.epsilon_m, base.map_size)?;
-    let exact = ExactBody::new(&scene.body);
+    let mut garments = vec![("tshirt", GarmentSpec::Pattern(default_garment_path()))];
+    let large = super::queries::default_data_dir().join(LARGE_GARMENT);
+    if !cfg.quick && large.exists() {
+        garments.push(("pants-long", GarmentSpec::Pattern(large)));
+    }
     let times = if cfg.quick {
         (QUICK_MEASURE_AT_S, QUICK_MAX_SIMULATED_S)
     } else {
@@ -207,53 +216,46 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
             },
         ));
     }
+    let pds: &[(u32, u32)] = if cfg.quick {
+        &PD_SCHEDULES[1..2]
+    } else {
+        &PD_SCHEDULES
+    };
+    for &(n, k) in pds {
+        variants.push((
+            format!("pd {n}x{k}"),
+            SimParams {
+                integrator: Integrator::Pd,
+                pd_substeps: n,
+                pd_iterations: k,
+                ..base.clone()
+            },
+        ));
+    }
     let mut rows = Vec::new();
-    for (label, p) in &variants {
-        let label = if p.integrator == Integrator::ExplicitEuler {
-            let plan = crate::cloth::stable_step(&scene.cloth, p);
-            format!("{label} ({} substeps)", plan.substeps)
-        } else {
-            label.clone()
-        };
-        eprintln!("perf: integrator: {label}");
-        rows.extend(drape(&label, p, &scene, &maps, &exact, times));
+    for (name, garment) in &garments {
+        let scene = Scene::load(&default_avatar_path(), "m", garment, &base)?;
+        let maps = bake_cpu(&scene.body, base.epsilon_m, base.map_size)?;
+        let exact = ExactBody::new(&scene.body);
+        for (label, p) in &variants {
+            // on the large garment: the baseline, the default XPBD and the PD variants
+            if *name != "tshirt"
+                && p.integrator == Integrator::Xpbd
+                && p.xpbd_substeps != base.xpbd_substeps
+            {
+                continue;
+            }
+            let label = if p.integrator == Integrator::ExplicitEuler {
+                let plan = crate::cloth::stable_step(&scene.cloth, p);
+                format!("{label} ({} substeps)", plan.substeps)
+            } else {
+                label.clone()
+            };
+            eprintln!("perf: integrator: {name}: {label}");
+            rows.extend(drape(name, &label, p, &scene, &maps, &exact, times));
+        }
     }
     // the measuring-time rows first, then the to-rest rows, each group a case of its own
     rows.sort_by_key(|r| !r.case.contains("simulated"));
     Ok(rows)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::cloth::Spring;
-    use glam::Vec3;
-
-    #[test]
-    fn stretch_error_counts_only_strain_beyond_rest() {
-        let mut c = Cloth::from_mesh(
-            vec![Vec3::ZERO, Vec3::X, Vec3::new(0.0, 2.0, 0.0)],
-            vec![[0, 1, 2]],
-            1.0,
-        );
-        c.stretch = vec![
-            // 20 % over rest
-            Spring {
-                i: 0,
-                j: 1,
-                rest_m: 1.0 / 1.2,
-            },
-            // compressed: counts as zero
-            Spring {
-                i: 0,
-                j: 2,
-                rest_m: 4.0,
-            },
-        ];
-        let e = strain(&c);
-        assert!((e.mean - 0.1).abs() < 1e-6, "{e:?}");
-        assert!((e.max - 0.2).abs() < 1e-6, "{e:?}");
-        assert!((e.p99 - 0.2).abs() < 1e-6, "{e:?}");
-        assert!((e.over_10pct - 0.5).abs() < 1e-12, "{e:?}");
-    }
 }

@@ -322,3 +322,40 @@ pub struct DrapeReport {
     /// What the divergence guard did.
     pub guard: GuardInfo,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cloth::Spring;
+    use glam::Vec3;
+
+    #[test]
+    fn strain_counts_only_strain_beyond_rest() {
+        let mut c = Cloth::from_mesh(
+            vec![Vec3::ZERO, Vec3::X, Vec3::new(0.0, 2.0, 0.0)],
+            vec![[0, 1, 2]],
+            1.0,
+        );
+        c.stretch = vec![
+            // 20 % over rest
+            Spring {
+                i: 0,
+                j: 1,
+                rest_m: 1.0 / 1.2,
+            },
+            // compressed: counts as zero
+            Spring {
+                i: 0,
+                j: 2,
+                rest_m: 4.0,
+            },
+        ];
+        let e = strain(&c);
+        assert!((e.mean - 0.1).abs() < 1e-6, "{e:?}");
+        assert!((e.max - 0.2).abs() < 1e-6, "{e:?}");
+        assert!((e.p99 - 0.2).abs() < 1e-6, "{e:?}");
+        assert!((e.over_10pct - 0.5).abs() < 1e-12, "{e:?}");
+        assert_eq!(quantile(&[3.0, 1.0, 2.0], 0.5), 2.0);
+        assert_eq!(quantile(&[], 0.5), 0.0);
+    }
+}
