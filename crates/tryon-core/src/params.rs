@@ -72,7 +72,9 @@ impl std::str::FromStr for Integrator {
             "explicit" | "explicit-euler" | "euler" => Ok(Integrator::ExplicitEuler),
             "xpbd" => Ok(Integrator::Xpbd),
             "pd" | "projective" => Ok(Integrator::Pd),
-            _ => Err(format!("unknown integrator '{s}': use explicit, xpbd or pd")),
+            _ => Err(format!(
+                "unknown integrator '{s}': use explicit, xpbd or pd"
+            )),
         }
     }
 }

@@ -425,6 +425,8 @@ fn controls(ui: &mut egui::Ui, model: &mut Model, st: &mut UiState, cmds: &mut V
                     .on_hover_text(
                         "XPBD with small steps: same springs and collision, fewer steps",
                     );
+                ui.selectable_value(&mut p.integrator, Integrator::Pd, "PD")
+                    .on_hover_text("Projective Dynamics: implicit Euler, one large step a frame");
             });
             if p.integrator == Integrator::Xpbd {
                 let (lo, hi) = XPBD_SUBSTEPS_RANGE;
