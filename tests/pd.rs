@@ -40,8 +40,10 @@ fn sheet_on_sphere_ends_outside_with_small_strain_and_one_step_a_frame() {
     assert_eq!(acc.penetrating_particles, 0, "inside the sphere: {acc:?}");
     let s = strain(&sim.cloth);
     assert!(s.mean <= 0.04 && s.p99 <= 0.5, "strain {s:?}");
-    // the large step: one step a frame (the sheet is never torn), 2 s simulated
-    assert_eq!(sim.totals.steps, sim.totals.frames);
+    // the large step: the first frame takes the placement steps, then (the sheet is never
+    // torn) one step a frame, or none once at rest
+    let most = sim.totals.frames + tryon::cloth::pd::PLACEMENT_STEPS as u64 - 1;
+    assert!(sim.totals.steps <= most, "{} steps", sim.totals.steps);
     assert_eq!(sim.totals.recoveries, 0);
     // it rests on the sphere: some particles in contact, none falling fast
     assert!(sim.cloth.in_contact.iter().any(|&c| c));
@@ -55,7 +57,7 @@ fn result_does_not_depend_on_the_thread_count() {
             .num_threads(threads)
             .build()
             .expect("pool");
-        pool.install(|| sheet_on_sphere(&pd(), 30).0.cloth.pos)
+        pool.install(|| sheet_on_sphere(&pd(), 30).0.cloth.pos.clone())
     };
     assert_eq!(run(1), run(2));
 }

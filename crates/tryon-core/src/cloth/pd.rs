@@ -3,7 +3,7 @@
 //! substeps a frame on the default t-shirt and XPBD 20 (issue "Drape in real time").
 //!
 //! Each frame is split into `n` steps of `h = frame_dt_s / n` (`pd_substeps`, or more while a
-//! garment is being placed: [`schedule`]). One step:
+//! garment is being placed: [`placing`]). One step:
 //!
 //! 1. prediction: `v ← v / (1 + h·drag)`, `P' = P`, `y = P + h v + h² g·ease` (pinned: `y = P`);
 //! 2. up to `pd_iterations` local-global iterations on the implicit-Euler energy
@@ -32,7 +32,7 @@
 //! first [`SETTLE_S`] simulated seconds (the settling phase) an extra drag that fades linearly
 //! to zero settles the garment quickly; after that only `air_drag_per_s` acts, so the cloth at
 //! rest answers a change as freely as without it. A garment still being placed (torn sewn
-//! edges) takes more, smaller steps ([`schedule`]).
+//! edges) takes more, smaller steps ([`placing`]).
 
 use super::Cloth;
 use crate::params::SimParams;
@@ -54,7 +54,7 @@ pub const SETTLE_S: f64 = 2.0;
 /// Extra drag at the start of the settling phase, per second (fades to zero at `SETTLE_S`).
 pub const SETTLE_DRAG_PER_S: f32 = 6.0;
 /// A stretch spring longer than `1 +` this times its rest length is torn: it marks a garment
-/// still being placed (sewn seams pulled across the body), see [`schedule`].
+/// still being placed (sewn seams pulled across the body), see [`placing`].
 pub const PLACEMENT_STRAIN: f32 = 1.0;
 /// The placement phase lasts while more than this fraction of the stretch springs is torn (a
 /// few edges caught on the body do not hold it).
@@ -436,20 +436,25 @@ pub fn torn_fraction(cloth: &Cloth) -> f32 {
     torn as f32 / cloth.stretch.len().max(1) as f32
 }
 
-/// Steps per frame and local-global iterations per step for `cloth` under `p` at simulated time
-/// `t_s`, before the divergence guard's halvings: `pd_substeps` × `pd_iterations`, except while
-/// a garment is being placed (before [`PLACEMENT_MAX_S`], with more than
-/// [`PLACEMENT_TORN_FRACTION`] of its stretch springs torn): then [`PLACEMENT_STEPS`] steps of
-/// one iteration. A large step pulls a torn edge's two ends straight at each other, through
-/// where the body is, and the continuous collision stops them on the wrong side of an arm
-/// instead of letting them wrap around it. Measured on the default t-shirt: without the
-/// placement steps the largest strain stays at 12 and the p99 strain at rest at 0.55.
-pub fn schedule(cloth: &Cloth, p: &SimParams, t_s: f64) -> (u32, u32) {
-    let base = (p.pd_substeps.max(1), p.pd_iterations.max(1));
-    if t_s < PLACEMENT_MAX_S && torn_fraction(cloth) > PLACEMENT_TORN_FRACTION {
-        (PLACEMENT_STEPS.max(base.0), 1)
+/// True while a garment is being placed: before [`PLACEMENT_MAX_S`] simulated seconds, with
+/// more than [`PLACEMENT_TORN_FRACTION`] of its stretch springs torn. A large step pulls a torn
+/// edge's two ends straight at each other, through where the body is, and the continuous
+/// collision stops them on the wrong side of an arm instead of letting them wrap around it, so
+/// such frames take [`PLACEMENT_STEPS`] steps of one iteration ([`steps_and_iterations`]).
+/// Measured on the default t-shirt: without them the largest strain stays at 12 and the p99
+/// strain at rest at 0.55.
+pub fn placing(cloth: &Cloth, t_s: f64) -> bool {
+    t_s < PLACEMENT_MAX_S && torn_fraction(cloth) > PLACEMENT_TORN_FRACTION
+}
+
+/// Steps per frame and local-global iterations per step under `p` (before the divergence
+/// guard's halvings): `pd_substeps` × `pd_iterations`, or the placement phase's
+/// [`PLACEMENT_STEPS`] × 1 while `placing`.
+pub fn steps_and_iterations(p: &SimParams, placing: bool) -> (u32, u32) {
+    if placing {
+        (PLACEMENT_STEPS.max(p.pd_substeps), 1)
     } else {
-        base
+        (p.pd_substeps.max(1), p.pd_iterations.max(1))
     }
 }
 
