@@ -470,13 +470,13 @@ pub fn settle_drag_per_s(t_s: f64) -> f32 {
 /// Step 3: `v = (x − P') / h`, `P = x` (pinned particles stay with zero velocity).
 pub fn finish(cloth: &mut Cloth, x: &[Vec3], h_s: f32) {
     let inv_h = 1.0 / h_s;
-    for i in 0..cloth.len() {
+    for (i, &xi) in x.iter().enumerate().take(cloth.len()) {
         if cloth.pinned[i] {
             cloth.pos[i] = cloth.prev[i];
             cloth.vel[i] = Vec3::ZERO;
         } else {
-            cloth.pos[i] = x[i];
-            cloth.vel[i] = (x[i] - cloth.prev[i]) * inv_h;
+            cloth.pos[i] = xi;
+            cloth.vel[i] = (xi - cloth.prev[i]) * inv_h;
         }
     }
 }
@@ -528,7 +528,7 @@ mod tests {
         let mut c = pair("stretch");
         // stretched 10 %: implicit Euler brings it most of the way back (k h² / m = 17)
         let len = one_step(&mut c, Vec3::new(1.1, 0.0, 0.0), &p, 50);
-        assert!(len < 1.01 && len >= 1.0 - 1e-4, "{len}");
+        assert!((1.0 - 1e-4..1.01).contains(&len), "{len}");
         // compressed 10 %: no force, nothing moves
         let len = one_step(&mut c, Vec3::new(0.9, 0.0, 0.0), &p, 50);
         assert!((len - 0.9).abs() < 1e-6, "{len}");
