@@ -48,6 +48,10 @@ pub enum Integrator {
     /// XPBD with small steps (Macklin et al. 2019): `xpbd_substeps` substeps per frame, one
     /// constraint iteration each, constraints from the same springs (`cloth::xpbd`).
     Xpbd,
+    /// Projective Dynamics (Bouaziz et al. 2014): `pd_substeps` implicit-Euler steps per frame
+    /// (more while a garment is being placed), up to `pd_iterations` local-global iterations
+    /// each on a prefactored sparse Cholesky, constraints from the same springs (`cloth::pd`).
+    Pd,
 }
 
 impl Integrator {
@@ -56,6 +60,7 @@ impl Integrator {
         match self {
             Integrator::ExplicitEuler => "explicit",
             Integrator::Xpbd => "xpbd",
+            Integrator::Pd => "pd",
         }
     }
 }
@@ -66,13 +71,21 @@ impl std::str::FromStr for Integrator {
         match s {
             "explicit" | "explicit-euler" | "euler" => Ok(Integrator::ExplicitEuler),
             "xpbd" => Ok(Integrator::Xpbd),
-            _ => Err(format!("unknown integrator '{s}': use explicit or xpbd")),
+            "pd" | "projective" => Ok(Integrator::Pd),
+            _ => Err(format!(
+                "unknown integrator '{s}': use explicit, xpbd or pd"
+            )),
         }
     }
 }
 
 /// Smallest and largest XPBD substep count per frame.
 pub const XPBD_SUBSTEPS_RANGE: (u32, u32) = (1, 1000);
+
+/// Smallest and largest Projective Dynamics steps per frame.
+pub const PD_SUBSTEPS_RANGE: (u32, u32) = (1, 1000);
+/// Smallest and largest Projective Dynamics iterations per step.
+pub const PD_ITERATIONS_RANGE: (u32, u32) = (1, 1000);
 
 /// Smallest and largest map size (pixels per side) the bakers accept.
 pub const MAP_SIZE_RANGE: (u32, u32) = (16, 8192);
@@ -141,6 +154,11 @@ pub struct SimParams {
     /// A floor at the body's lowest point (its ε-offset soles) that the cloth collides with,
     /// with the same friction and restitution. Default: true.
     pub ground: bool,
+    /// Projective Dynamics steps per frame; only read when `integrator` is PD. Default: 1.
+    pub pd_substeps: u32,
+    /// Projective Dynamics local-global iterations per step at most (fewer once the iterate
+    /// stops moving); only read when `integrator` is PD. Default: 10.
+    pub pd_iterations: u32,
 }
 
 impl Default for SimParams {
@@ -170,6 +188,8 @@ impl Default for SimParams {
             xpbd_substeps: 20,
             sleep_speed_m_per_s: 0.005,
             ground: true,
+            pd_substeps: 1,
+            pd_iterations: 10,
         }
     }
 }
@@ -585,6 +605,27 @@ pub static SPECS: &[ParamSpec] = &[
         Time,
         "A particle that, with its neighbours, moves slower than this for a while sleeps until \
          the force on it changes; 0 turns sleeping off."
+    ),
+    spec_u32!(
+        pd_substeps,
+        "PD steps",
+        "",
+        (PD_SUBSTEPS_RANGE.0 as f64, PD_SUBSTEPS_RANGE.1 as f64),
+        (1.0, 16.0),
+        false,
+        Time,
+        "Projective Dynamics implicit-Euler steps per frame (PD integrator only; more while a \
+         garment is being placed)."
+    ),
+    spec_u32!(
+        pd_iterations,
+        "PD iterations",
+        "",
+        (PD_ITERATIONS_RANGE.0 as f64, PD_ITERATIONS_RANGE.1 as f64),
+        (1.0, 50.0),
+        false,
+        Time,
+        "Projective Dynamics local-global iterations per step at most (PD integrator only)."
     ),
 ];
 

@@ -2,7 +2,7 @@
 //! frame pipeline (collide, weld, sleep, guard) is written once for all of them.
 
 use crate::cloth::step::{self, StepPlan, MAX_SUBSTEPS};
-use crate::cloth::{xpbd, Cloth};
+use crate::cloth::{pd, xpbd, Cloth};
 use crate::params::{Integrator as IntegratorKind, SimParams};
 
 /// What the integrate stage may read and change in one step.
@@ -54,6 +54,7 @@ pub fn make(kind: IntegratorKind) -> Box<dyn Integrator> {
     match kind {
         IntegratorKind::ExplicitEuler => Box::new(ExplicitEuler),
         IntegratorKind::Xpbd => Box::new(Xpbd::default()),
+        IntegratorKind::Pd => Box::new(Pd::new()),
     }
 }
 
@@ -148,5 +149,86 @@ impl Integrator for Xpbd {
         solver.solve(&mut c.pos, &c.prev, &self.inv_mass, s.h_s, s.params);
         xpbd::update_velocities(c, s.h_s, &self.frozen);
         1
+    }
+}
+
+/// Projective Dynamics (`cloth::pd`): `pd_substeps` implicit-Euler steps a frame of up to
+/// `pd_iterations` local-global iterations on a prefactored sparse Cholesky, or the placement
+/// phase's small steps while sewn edges are torn ([`pd::placing`], decided at the end of each
+/// frame for the next). Sleeping particles take part in the solve and are put back where they
+/// were after it.
+pub struct Pd {
+    solver: Option<pd::PdSolver>,
+    /// The frame's steps are placement steps.
+    placing: bool,
+    /// Simulated time this strategy has stepped, seconds (the settling drag and the placement
+    /// phase's cap read it; the pipeline makes a new strategy on reset).
+    elapsed_s: f64,
+    y: Vec<glam::Vec3>,
+    x: Vec<glam::Vec3>,
+}
+
+impl Pd {
+    /// A strategy for a garment that starts being placed.
+    pub fn new() -> Pd {
+        Pd {
+            solver: None,
+            placing: true,
+            elapsed_s: 0.0,
+            y: Vec::new(),
+            x: Vec::new(),
+        }
+    }
+}
+
+impl Default for Pd {
+    fn default() -> Self {
+        Pd::new()
+    }
+}
+
+impl Integrator for Pd {
+    fn kind(&self) -> IntegratorKind {
+        IntegratorKind::Pd
+    }
+
+    fn schedule(&self, p: &SimParams, _plan: &StepPlan, halvings: u32) -> (u32, f32) {
+        let n = halved(pd::steps_and_iterations(p, self.placing).0, halvings);
+        (n, p.frame_dt_s / n as f32)
+    }
+
+    fn step(&mut self, s: StepInput<'_>) -> u32 {
+        let (c, p, h) = (s.cloth, s.params, s.h_s);
+        let solver = match self.solver.take() {
+            Some(v) if v.fits(c, p, h) => v,
+            _ => match pd::PdSolver::new(c, p, h) {
+                Ok(v) => v,
+                Err(e) => {
+                    // positive masses make the matrix positive definite: only out of memory
+                    // gets here; the step then leaves the cloth where it is
+                    eprintln!("tryon: {e}");
+                    c.prev.copy_from_slice(&c.pos);
+                    return 0;
+                }
+            },
+        };
+        let solver = self.solver.insert(solver);
+        let iterations = pd::steps_and_iterations(p, self.placing).1;
+        let drag = pd::settle_drag_per_s(self.elapsed_s);
+        pd::predict(c, p, h, s.gravity_scale, drag, &mut self.y);
+        self.x.clone_from(&self.y);
+        let st = solver.solve(&mut self.x, &self.y, p, iterations);
+        pd::finish(c, &self.x, h);
+        if let Some(a) = s.asleep {
+            for (i, _) in a.iter().enumerate().filter(|(_, &z)| z) {
+                c.pos[i] = c.prev[i];
+                c.vel[i] = glam::Vec3::ZERO;
+            }
+        }
+        self.elapsed_s += h as f64;
+        if s.last {
+            self.placing = pd::placing(c, self.elapsed_s);
+        }
+        st.iterations
     }
 }

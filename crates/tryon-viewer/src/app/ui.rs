@@ -893,6 +893,8 @@ fn params_controls(ui: &mut egui::Ui, model: &Model, st: &mut UiState, cmds: &mu
                     .on_hover_text(
                         "XPBD with small steps: same springs and collision, fewer steps",
                     );
+                ui.selectable_value(&mut p.integrator, Integrator::Pd, "PD")
+                    .on_hover_text("Projective Dynamics: implicit Euler, one large step a frame");
             });
             ui.add_enabled_ui(p.integrator == Integrator::Xpbd, |ui| {
                 spec_slider(ui, &mut p, "xpbd_substeps");
