@@ -1,16 +1,7 @@
 // Line pass: the ground grid and the cloth wireframe overlay (LineList, per-vertex colour with
 // alpha blending). Lines are pulled a little towards the camera so they win against the
 // surface they lie on (depth bias does not apply to lines).
-
-// Keep in sync with ViewUniforms in src/gpu/gpu_data.rs.
-struct View {
-    clip_from_world: mat4x4<f32>,
-    eye: vec4<f32>,
-    light_dir: vec4<f32>,
-    viewport: vec4<f32>,
-};
-
-@group(0) @binding(0) var<uniform> view: View;
+// `View` and its binding (group 0) come from include/view.wgsl, prepended at load.
 
 // Keep in sync with LineVertex in src/gpu/gpu_data.rs.
 struct VertexIn {

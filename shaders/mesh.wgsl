@@ -1,14 +1,7 @@
 // Lit mesh pass: the avatar and the cloth. Soft two-sided shading: hemispheric ambient, a
 // Lambert key light, a weak headlight fill and a faint rim. Back faces (front_facing false) use
 // the material's back colour and the flipped normal, so both sides of the cloth read clearly.
-
-// Keep in sync with ViewUniforms in src/gpu/gpu_data.rs.
-struct View {
-    clip_from_world: mat4x4<f32>,
-    eye: vec4<f32>,
-    light_dir: vec4<f32>,
-    viewport: vec4<f32>,
-};
+// `View` and its binding (group 0) come from include/view.wgsl, prepended at load.
 
 // Keep in sync with MaterialUniforms in src/gpu/gpu_data.rs.
 struct Material {
@@ -16,7 +9,6 @@ struct Material {
     back_color: vec4<f32>,
 };
 
-@group(0) @binding(0) var<uniform> view: View;
 @group(1) @binding(0) var<uniform> material: Material;
 
 // Keep in sync with MeshVertex in src/gpu/gpu_data.rs.

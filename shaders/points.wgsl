@@ -1,15 +1,6 @@
 // Particle pass: every cloth particle as a small screen-aligned round dot, drawn as an instanced
 // quad (6 vertices per instance, corners from vertex_index); radius in pixels from the view.
-
-// Keep in sync with ViewUniforms in src/gpu/gpu_data.rs.
-struct View {
-    clip_from_world: mat4x4<f32>,
-    eye: vec4<f32>,
-    light_dir: vec4<f32>,
-    viewport: vec4<f32>,
-};
-
-@group(0) @binding(0) var<uniform> view: View;
+// `View` and its binding (group 0) come from include/view.wgsl, prepended at load.
 
 // Keep in sync with PointInstance in src/gpu/gpu_data.rs.
 struct InstanceIn {

@@ -17,6 +17,7 @@ pub mod ui;
 pub mod worker;
 
 use crate::gpu::render::{supported_samples, RenderTargets, SceneRenderer, OFFSCREEN_FORMAT};
+use crate::gpu::ui_paint::{Screen, UiPainter};
 use crate::gpu::{render::ClothDraw, Gpu};
 use crate::scene::GarmentSpec;
 use anyhow::Context as _;
@@ -199,7 +200,7 @@ struct LaneView {
 impl LaneView {
     fn new(
         gpu: &Gpu,
-        egui_renderer: &mut egui_wgpu::Renderer,
+        egui_renderer: &mut UiPainter,
         formats: LaneFormats,
         samples: u32,
         (w, h): (u32, u32),
@@ -207,7 +208,7 @@ impl LaneView {
         let renderer = SceneRenderer::new(gpu, formats.render, samples)?;
         let (texture, view, targets) = Self::textures(gpu, formats, samples, w, h);
         let tex_id = egui_renderer.register_native_texture(
-            &gpu.device,
+            gpu,
             &Self::egui_view(&texture),
             wgpu::FilterMode::Linear,
         );
@@ -267,7 +268,7 @@ impl LaneView {
     fn resize(
         &mut self,
         gpu: &Gpu,
-        egui_renderer: &mut egui_wgpu::Renderer,
+        egui_renderer: &mut UiPainter,
         formats: LaneFormats,
         (w, h): (u32, u32),
     ) {
@@ -276,8 +277,8 @@ impl LaneView {
         }
         let (texture, view, targets) =
             Self::textures(gpu, formats, self.renderer.sample_count(), w, h);
-        egui_renderer.update_egui_texture_from_wgpu_texture(
-            &gpu.device,
+        egui_renderer.update_native_texture(
+            gpu,
             &Self::egui_view(&texture),
             wgpu::FilterMode::Linear,
             self.tex_id,
@@ -335,7 +336,7 @@ struct WindowState {
     samples: u32,
     egui_ctx: egui::Context,
     egui_state: egui_winit::State,
-    egui_renderer: egui_wgpu::Renderer,
+    egui_renderer: UiPainter,
     model: Model,
     ui: ui::UiState,
     last_frame: Instant,
@@ -434,8 +435,7 @@ impl WindowState {
             window.theme(),
             Some(gpu.max_texture_side() as usize),
         );
-        let egui_renderer =
-            egui_wgpu::Renderer::new(&gpu.device, format, egui_wgpu::RendererOptions::default());
+        let egui_renderer = UiPainter::new(&gpu, format);
         let saved = settings.clone();
         let mut ui = ui::UiState::default();
         ui.lanes_direct = lane_formats.direct;
@@ -654,19 +654,10 @@ impl WindowState {
         }
         let t_tess = Instant::now();
         let prims = self.egui_ctx.tessellate(out.shapes, ppp);
-        // epaint panics (debug builds) when a TexturesDelta is dropped unconsumed: drain it
+        // epaint panics (debug builds) when a TexturesDelta is dropped unconsumed: the painter
+        // drains it (freeing before this frame's draw is safe: egui no longer references them)
         let mut textures = out.textures_delta;
-        for (id, deltas) in textures.set.drain() {
-            for delta in deltas.iter() {
-                self.egui_renderer
-                    .update_texture(&self.gpu.device, &self.gpu.queue, id, delta);
-            }
-        }
-        let to_free: Vec<egui::TextureId> = textures.free.drain().collect();
-        for id in &to_free {
-            // freeing before this frame's draw is safe: egui no longer references them
-            self.egui_renderer.free_texture(id);
-        }
+        self.egui_renderer.update_textures(&self.gpu, &mut textures);
         let t_acquire = Instant::now();
         let tess_ms = (t_acquire - t_tess).as_secs_f64() * 1e3;
         let frame = match self.surface.get_current_texture() {
@@ -686,17 +677,11 @@ impl WindowState {
         let view = frame
             .texture
             .create_view(&wgpu::TextureViewDescriptor::default());
-        let screen = egui_wgpu::ScreenDescriptor {
-            size_in_pixels: [self.config.width, self.config.height],
+        let screen = Screen {
+            size_px: [self.config.width, self.config.height],
             pixels_per_point: ppp,
         };
-        let extra = self.egui_renderer.update_buffers(
-            &self.gpu.device,
-            &self.gpu.queue,
-            &mut encoder,
-            &prims,
-            &screen,
-        );
+        self.egui_renderer.prepare(&self.gpu, &prims, &screen);
         let shot = std::mem::take(&mut self.ui.screenshot_requested);
         let window_shot = (shot && self.model.settings.screenshot_panels).then(|| {
             self.gpu.device.create_texture(&wgpu::TextureDescriptor {
@@ -775,16 +760,14 @@ impl WindowState {
                 multiview_mask: None,
             });
             let mut pass = pass.forget_lifetime();
-            self.egui_renderer.render(&mut pass, &prims, &screen);
+            self.egui_renderer.render(&mut pass, &screen);
         }
         let c_submit = if gpu_diag {
             timing::CpuSample::now()
         } else {
             timing::CpuSample::default()
         };
-        self.gpu
-            .queue
-            .submit(extra.into_iter().chain([encoder.finish()]));
+        self.gpu.queue.submit([encoder.finish()]);
         let mut gpu_egui_ms = 0.0;
         if gpu_diag {
             self.gpu.wait()?;

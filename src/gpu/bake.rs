@@ -53,10 +53,7 @@ impl GpuBaker {
     pub fn new(gpu: &Gpu) -> Result<GpuBaker, GpuError> {
         gpu.scoped("bake pipeline creation", || {
             let device = &gpu.device;
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some("bake.wgsl"),
-                source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/bake.wgsl").into()),
-            });
+            let module = super::shaders::BAKE.module(device);
             let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("bake bind group layout"),
                 entries: &[wgpu::BindGroupLayoutEntry {

@@ -79,3 +79,11 @@ pub struct PointInstance {
     /// Linear RGBA.
     pub color: [f32; 4],
 }
+
+/// Uniforms of the panel pass. Keep in sync with `UiUniforms` in shaders/ui.wgsl.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct UiUniforms {
+    /// x, y: screen size in points (egui's logical pixels); z, w unused.
+    pub screen_size: [f32; 4],
+}

@@ -8,6 +8,8 @@
 pub mod bake;
 pub mod gpu_data;
 pub mod render;
+pub mod shaders;
+pub mod ui_paint;
 
 use std::sync::OnceLock;
 
@@ -48,6 +50,9 @@ pub struct Gpu {
     pub device: wgpu::Device,
     /// The device's queue.
     pub queue: wgpu::Queue,
+    /// Scene pipelines compiled so far (one set per colour format and sample count), shared by
+    /// every view that draws with them ([`render::ScenePipelines::shared`]).
+    scene_pipelines: std::sync::Mutex<Vec<std::sync::Arc<render::ScenePipelines>>>,
 }
 
 impl Gpu {
@@ -86,6 +91,7 @@ impl Gpu {
             adapter,
             device,
             queue,
+            scene_pipelines: Default::default(),
         })
     }
 

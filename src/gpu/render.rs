@@ -1,14 +1,18 @@
 //! Scene renderer: the avatar, the cloth (two-sided, distinct front/back colours), an optional
 //! wireframe overlay and particle dots, and a ground grid, seen through an [`OrbitCamera`].
 //!
-//! Long-lived objects (pipelines, layouts) live in [`SceneRenderer`]; per-frame data (cloth
-//! positions, colliding flags) is uploaded with [`SceneRenderer::set_cloth`]. The same renderer
-//! draws into the app's window surface and into offscreen targets ([`render_offscreen`]).
+//! Long-lived objects (pipelines, layouts, materials) live in [`ScenePipelines`], compiled once
+//! per device, colour format and sample count and shared by every view ([`Gpu`] keeps them);
+//! a [`SceneRenderer`] holds one view's draw data (its view uniforms, the avatar's and the
+//! cloth's buffers), uploaded with [`SceneRenderer::set_avatar`] and
+//! [`SceneRenderer::set_cloth`]. The same renderer draws into the app's lane textures and into
+//! offscreen targets ([`render_offscreen`]).
 
 use super::gpu_data::{LineVertex, MaterialUniforms, MeshVertex, PointInstance, ViewUniforms};
 use super::{read_texture, Gpu, GpuError};
 use crate::mesh::{Aabb, TriMesh};
 use glam::{Mat4, Vec3};
+use std::sync::Arc;
 use wgpu::util::DeviceExt;
 
 /// Depth buffer format of every scene pass.
@@ -277,18 +281,35 @@ pub fn supported_samples(gpu: &Gpu, format: wgpu::TextureFormat, want: u32) -> u
     }
 }
 
-/// Pipelines and per-scene buffers of the 3D view.
+/// The long-lived part of the scene passes: pipelines, bind group layouts and materials for one
+/// colour format and sample count. Compiled once per device and shared by every
+/// [`SceneRenderer`] drawing to that format (see [`ScenePipelines::shared`]).
 #[derive(Debug)]
-pub struct SceneRenderer {
+pub struct ScenePipelines {
+    format: wgpu::TextureFormat,
     sample_count: u32,
-    mesh_pipeline: wgpu::RenderPipeline,
+    /// The avatar: a closed body, so back faces are culled (half the triangles rasterised).
+    avatar_pipeline: wgpu::RenderPipeline,
+    /// The cloth: both sides are seen.
+    cloth_pipeline: wgpu::RenderPipeline,
     lines_pipeline: wgpu::RenderPipeline,
     points_pipeline: wgpu::RenderPipeline,
-    view_buffer: wgpu::Buffer,
-    view_group: wgpu::BindGroup,
+    view_layout: wgpu::BindGroupLayout,
     avatar_material: wgpu::BindGroup,
     cloth_material: wgpu::BindGroup,
+}
+
+/// One view's draw data (view uniforms, avatar, grid, cloth, wireframe, particles) and the shared
+/// pipelines it is drawn with.
+#[derive(Debug)]
+pub struct SceneRenderer {
+    pipelines: Arc<ScenePipelines>,
+    view_buffer: wgpu::Buffer,
+    view_group: wgpu::BindGroup,
     avatar: Option<GpuMesh>,
+    /// The avatar is a closed, consistently outward-wound surface: its back faces are never
+    /// seen and are culled.
+    avatar_closed: bool,
     grid: Option<GpuLines>,
     cloth: Option<GpuMesh>,
     wire: Option<GpuLines>,
@@ -297,21 +318,50 @@ pub struct SceneRenderer {
     wire_source: Vec<[u32; 3]>,
     /// Unique edges of `wire_source`.
     wire_edges: Vec<(u32, u32)>,
+    /// The last cloth's particle positions (metres) and contact flags, for the overlays.
+    overlay_positions: Vec<Vec3>,
+    overlay_colliding: Vec<bool>,
+    /// The wireframe / particle buffers predate the last cloth.
+    wire_stale: bool,
+    points_stale: bool,
 }
 
-impl SceneRenderer {
-    /// Builds the pipelines for colour `format` at `sample_count` samples per pixel.
-    pub fn new(
+impl ScenePipelines {
+    /// The pipelines for colour `format` at `sample_count` samples on `gpu`'s device: compiled
+    /// on first use, then the same ones for every caller.
+    pub fn shared(
         gpu: &Gpu,
         format: wgpu::TextureFormat,
         sample_count: u32,
-    ) -> Result<SceneRenderer, GpuError> {
-        gpu.scoped("scene pipeline creation", || {
+    ) -> Result<Arc<ScenePipelines>, GpuError> {
+        let mut cache = gpu
+            .scene_pipelines
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner());
+        if let Some(p) = cache
+            .iter()
+            .find(|p| p.format == format && p.sample_count == sample_count)
+        {
+            return Ok(p.clone());
+        }
+        let p = Arc::new(gpu.scoped("scene pipeline creation", || {
             Self::build(gpu, format, sample_count)
-        })
+        })?);
+        cache.push(p.clone());
+        Ok(p)
     }
 
-    fn build(gpu: &Gpu, format: wgpu::TextureFormat, sample_count: u32) -> SceneRenderer {
+    /// Samples per pixel the pipelines were built for.
+    pub fn sample_count(&self) -> u32 {
+        self.sample_count
+    }
+
+    /// Colour format the pipelines draw to.
+    pub fn format(&self) -> wgpu::TextureFormat {
+        self.format
+    }
+
+    fn build(gpu: &Gpu, format: wgpu::TextureFormat, sample_count: u32) -> ScenePipelines {
         let device = &gpu.device;
         let uniform_entry = |visibility| wgpu::BindGroupLayoutEntry {
             binding: 0,
@@ -343,15 +393,9 @@ impl SceneRenderer {
             bind_group_layouts: &[Some(&view_layout)],
             immediate_size: 0,
         });
-        let module = |label, src: &'static str| {
-            device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(label),
-                source: wgpu::ShaderSource::Wgsl(src.into()),
-            })
-        };
-        let mesh_shader = module("mesh.wgsl", include_str!("../../shaders/mesh.wgsl"));
-        let lines_shader = module("lines.wgsl", include_str!("../../shaders/lines.wgsl"));
-        let points_shader = module("points.wgsl", include_str!("../../shaders/points.wgsl"));
+        let mesh_shader = super::shaders::MESH.module(device);
+        let lines_shader = super::shaders::LINES.module(device);
+        let points_shader = super::shaders::POINTS.module(device);
         let depth = |write: bool| {
             Some(wgpu::DepthStencilState {
                 format: DEPTH_FORMAT,
@@ -376,36 +420,40 @@ impl SceneRenderer {
         let mesh_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
         let color_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x4];
         let opaque = target(None);
-        let mesh_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("mesh pipeline"),
-            layout: Some(&mesh_layout),
-            vertex: wgpu::VertexState {
-                module: &mesh_shader,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: std::mem::size_of::<MeshVertex>() as u64,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &mesh_attrs,
-                })],
-            },
-            primitive: wgpu::PrimitiveState {
-                topology: wgpu::PrimitiveTopology::TriangleList,
-                front_face: wgpu::FrontFace::Ccw,
-                cull_mode: None,
-                ..Default::default()
-            },
-            depth_stencil: depth(true),
-            multisample,
-            fragment: Some(wgpu::FragmentState {
-                module: &mesh_shader,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &opaque,
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let mesh_pipeline = |label, cull_mode| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(&mesh_layout),
+                vertex: wgpu::VertexState {
+                    module: &mesh_shader,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(wgpu::VertexBufferLayout {
+                        array_stride: std::mem::size_of::<MeshVertex>() as u64,
+                        step_mode: wgpu::VertexStepMode::Vertex,
+                        attributes: &mesh_attrs,
+                    })],
+                },
+                primitive: wgpu::PrimitiveState {
+                    topology: wgpu::PrimitiveTopology::TriangleList,
+                    front_face: wgpu::FrontFace::Ccw,
+                    cull_mode,
+                    ..Default::default()
+                },
+                depth_stencil: depth(true),
+                multisample,
+                fragment: Some(wgpu::FragmentState {
+                    module: &mesh_shader,
+                    entry_point: Some("fs_main"),
+                    compilation_options: Default::default(),
+                    targets: &opaque,
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let avatar_pipeline = mesh_pipeline("avatar pipeline", Some(wgpu::Face::Back));
+        let cloth_pipeline = mesh_pipeline("cloth pipeline", None);
         let blended = target(Some(wgpu::BlendState::ALPHA_BLENDING));
         let lines_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("lines pipeline"),
@@ -463,20 +511,6 @@ impl SceneRenderer {
             multiview_mask: None,
             cache: None,
         });
-        let view_buffer = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("scene view uniforms"),
-            size: std::mem::size_of::<ViewUniforms>() as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let view_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("scene view bind group"),
-            layout: &view_layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: view_buffer.as_entire_binding(),
-            }],
-        });
         let material = |label, front, back| {
             let buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(label),
@@ -495,33 +529,83 @@ impl SceneRenderer {
                 }],
             })
         };
-        SceneRenderer {
+        ScenePipelines {
+            format,
             sample_count,
-            mesh_pipeline,
+            avatar_pipeline,
+            cloth_pipeline,
             lines_pipeline,
             points_pipeline,
-            view_buffer,
-            view_group,
+            view_layout,
             avatar_material: material("avatar material", AVATAR_COLOR, AVATAR_COLOR),
             cloth_material: material("cloth material", CLOTH_FRONT, CLOTH_BACK),
+        }
+    }
+}
+
+impl SceneRenderer {
+    /// A view drawing to colour `format` at `sample_count` samples per pixel, with the device's
+    /// shared pipelines for them (compiled on first use).
+    pub fn new(
+        gpu: &Gpu,
+        format: wgpu::TextureFormat,
+        sample_count: u32,
+    ) -> Result<SceneRenderer, GpuError> {
+        Ok(Self::with_pipelines(
+            gpu,
+            ScenePipelines::shared(gpu, format, sample_count)?,
+        ))
+    }
+
+    /// A view drawing with `pipelines`.
+    pub fn with_pipelines(gpu: &Gpu, pipelines: Arc<ScenePipelines>) -> SceneRenderer {
+        let view_buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("scene view uniforms"),
+            size: std::mem::size_of::<ViewUniforms>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let view_group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("scene view bind group"),
+            layout: &pipelines.view_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: view_buffer.as_entire_binding(),
+            }],
+        });
+        SceneRenderer {
+            pipelines,
+            view_buffer,
+            view_group,
             avatar: None,
+            avatar_closed: false,
             grid: None,
             cloth: None,
             wire: None,
             points: None,
             wire_source: Vec::new(),
             wire_edges: Vec::new(),
+            overlay_positions: Vec::new(),
+            overlay_colliding: Vec::new(),
+            wire_stale: false,
+            points_stale: false,
         }
+    }
+
+    /// The shared pipelines this view draws with.
+    pub fn pipelines(&self) -> &Arc<ScenePipelines> {
+        &self.pipelines
     }
 
     /// Samples per pixel the pipelines were built for.
     pub fn sample_count(&self) -> u32 {
-        self.sample_count
+        self.pipelines.sample_count
     }
 
     /// Uploads the avatar (None clears it) and rebuilds the ground grid under it.
     pub fn set_avatar(&mut self, gpu: &Gpu, avatar: Option<&TriMesh>) {
         self.avatar = None;
+        self.avatar_closed = false;
         let Some(mesh) = avatar.filter(|m| !m.triangles.is_empty()) else {
             self.grid = Some(grid_lines(gpu, 0.0, Vec3::ZERO));
             return;
@@ -544,11 +628,13 @@ impl SceneRenderer {
             .copied()
             .collect();
         self.avatar = upload_mesh(gpu, "avatar", &vertices, &indices);
+        self.avatar_closed = closed_and_outward(mesh);
         let b = mesh.aabb();
         self.grid = Some(grid_lines(gpu, b.min.y, b.center()));
     }
 
-    /// Uploads this frame's cloth (None clears it); buffers are reused while sizes allow.
+    /// Uploads this frame's cloth (None clears it); buffers are reused while sizes allow. The
+    /// wireframe and particle overlays are built by the next [`Self::render`] that draws them.
     pub fn set_cloth(&mut self, gpu: &Gpu, cloth: Option<ClothDraw<'_>>) {
         let Some(c) = cloth.filter(|c| !c.positions.is_empty()) else {
             self.cloth = None;
@@ -556,6 +642,8 @@ impl SceneRenderer {
             self.points = None;
             self.wire_source.clear();
             self.wire_edges.clear();
+            self.overlay_positions.clear();
+            self.overlay_colliding.clear();
             return;
         };
         let n = c.positions.len() as u32;
@@ -589,51 +677,69 @@ impl SceneRenderer {
             }
             _ => self.cloth = upload_mesh(gpu, "cloth", &vertices, &indices),
         }
-        // wireframe: unique edges, positions every frame
+        // wireframe: unique edges, rebuilt when the triangles change; the overlays' vertices
+        // are built when they are drawn (most frames draw neither)
         if self.wire_source != tris {
             self.wire_edges = unique_edges(&tris);
             self.wire_source = tris;
             self.wire = None;
         }
-        let lines: Vec<LineVertex> = self
-            .wire_edges
-            .iter()
-            .flat_map(|&(a, b)| [a, b])
-            .map(|i| LineVertex {
-                position: c.positions[i as usize].to_array(),
-                color: WIRE_COLOR,
-            })
-            .collect();
-        write_lines(gpu, &mut self.wire, "cloth wireframe", &lines);
-        // particles
-        let inst: Vec<PointInstance> = c
-            .positions
-            .iter()
-            .enumerate()
-            .map(|(i, p)| PointInstance {
-                position: p.to_array(),
-                color: if c.colliding.get(i).copied().unwrap_or(false) {
-                    COLLIDING_COLOR
-                } else {
-                    PARTICLE_COLOR
-                },
-            })
-            .collect();
-        let bytes: &[u8] = bytemuck::cast_slice(&inst);
-        match &mut self.points {
-            Some((buf, count, cap)) if *cap >= inst.len() => {
-                gpu.queue.write_buffer(buf, 0, bytes);
-                *count = inst.len() as u32;
-            }
-            _ => {
-                let buf = gpu
-                    .device
-                    .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                        label: Some("cloth particles"),
-                        contents: bytes,
-                        usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
-                    });
-                self.points = Some((buf, inst.len() as u32, inst.len()));
+        self.overlay_positions.clear();
+        self.overlay_positions.extend_from_slice(c.positions);
+        self.overlay_colliding.clear();
+        self.overlay_colliding.extend_from_slice(c.colliding);
+        self.wire_stale = true;
+        self.points_stale = true;
+    }
+
+    /// Uploads the wireframe and particle vertices of the last [`Self::set_cloth`] when
+    /// `options` draws them and they are out of date.
+    fn refresh_overlays(&mut self, gpu: &Gpu, options: &RenderOptions) {
+        let positions = &self.overlay_positions;
+        if options.wireframe && self.wire_stale {
+            self.wire_stale = false;
+            let lines: Vec<LineVertex> = self
+                .wire_edges
+                .iter()
+                .flat_map(|&(a, b)| [a, b])
+                .map(|i| LineVertex {
+                    position: positions[i as usize].to_array(),
+                    color: WIRE_COLOR,
+                })
+                .collect();
+            write_lines(gpu, &mut self.wire, "cloth wireframe", &lines);
+        }
+        if options.particles && self.points_stale {
+            self.points_stale = false;
+            let inst: Vec<PointInstance> = positions
+                .iter()
+                .enumerate()
+                .map(|(i, p)| PointInstance {
+                    position: p.to_array(),
+                    color: if self.overlay_colliding.get(i).copied().unwrap_or(false) {
+                        COLLIDING_COLOR
+                    } else {
+                        PARTICLE_COLOR
+                    },
+                })
+                .collect();
+            let bytes: &[u8] = bytemuck::cast_slice(&inst);
+            match &mut self.points {
+                Some((buf, count, cap)) if *cap >= inst.len() => {
+                    gpu.queue.write_buffer(buf, 0, bytes);
+                    *count = inst.len() as u32;
+                }
+                _ if inst.is_empty() => self.points = None,
+                _ => {
+                    let buf = gpu
+                        .device
+                        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                            label: Some("cloth particles"),
+                            contents: bytes,
+                            usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                        });
+                    self.points = Some((buf, inst.len() as u32, inst.len()));
+                }
             }
         }
     }
@@ -643,7 +749,7 @@ impl SceneRenderer {
     /// height in pixels) restricts the 3D view to part of the target; None uses all of it.
     #[allow(clippy::too_many_arguments)]
     pub fn render(
-        &self,
+        &mut self,
         gpu: &Gpu,
         encoder: &mut wgpu::CommandEncoder,
         output: &wgpu::TextureView,
@@ -652,6 +758,7 @@ impl SceneRenderer {
         options: &RenderOptions,
         viewport: Option<[f32; 4]>,
     ) {
+        self.refresh_overlays(gpu, options);
         let full = [0.0, 0.0, targets.size.0 as f32, targets.size.1 as f32];
         let vp = viewport
             .filter(|v| {
@@ -710,30 +817,41 @@ impl SceneRenderer {
         });
         pass.set_viewport(vp[0], vp[1], w, h, 0.0, 1.0);
         pass.set_bind_group(0, &self.view_group, &[]);
-        let draw_mesh = |pass: &mut wgpu::RenderPass<'_>, m: &GpuMesh, mat: &wgpu::BindGroup| {
+        let p = &*self.pipelines;
+        let draw_mesh = |pass: &mut wgpu::RenderPass<'_>,
+                         m: &GpuMesh,
+                         pipeline: &wgpu::RenderPipeline,
+                         mat: &wgpu::BindGroup| {
             if m.index_count == 0 {
                 return;
             }
-            pass.set_pipeline(&self.mesh_pipeline);
+            pass.set_pipeline(pipeline);
             pass.set_bind_group(1, mat, &[]);
             pass.set_vertex_buffer(0, m.vertices.slice(..));
             pass.set_index_buffer(m.indices.slice(..), wgpu::IndexFormat::Uint32);
             pass.draw_indexed(0..m.index_count, 0, 0..1);
         };
-        if options.avatar {
-            if let Some(m) = &self.avatar {
-                draw_mesh(&mut pass, m, &self.avatar_material);
-            }
-        }
+        // the cloth first: it lies over the body, so the depth test then rejects the covered
+        // body fragments before they are shaded
         if options.cloth {
             if let Some(m) = &self.cloth {
-                draw_mesh(&mut pass, m, &self.cloth_material);
+                draw_mesh(&mut pass, m, &p.cloth_pipeline, &p.cloth_material);
+            }
+        }
+        if options.avatar {
+            if let Some(m) = &self.avatar {
+                let pipeline = if self.avatar_closed {
+                    &p.avatar_pipeline
+                } else {
+                    &p.cloth_pipeline
+                };
+                draw_mesh(&mut pass, m, pipeline, &p.avatar_material);
             }
         }
         if options.particles {
             if let Some((buf, count, _)) = &self.points {
                 if *count > 0 {
-                    pass.set_pipeline(&self.points_pipeline);
+                    pass.set_pipeline(&p.points_pipeline);
                     pass.set_vertex_buffer(0, buf.slice(..));
                     pass.draw(0..6, 0..*count);
                 }
@@ -748,7 +866,7 @@ impl SceneRenderer {
         }
         for l in lines {
             if l.count > 0 {
-                pass.set_pipeline(&self.lines_pipeline);
+                pass.set_pipeline(&p.lines_pipeline);
                 pass.set_vertex_buffer(0, l.vertices.slice(..));
                 pass.draw(0..l.count, 0..1);
             }
@@ -879,6 +997,38 @@ pub fn vertex_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
         }
     }
     acc.into_iter().map(|n| n.normalize_or(Vec3::Y)).collect()
+}
+
+/// True when `mesh` is a closed 2-manifold (welded by position) wound counter-clockwise seen
+/// from outside: every welded edge is used once in each direction and the enclosed volume is
+/// positive. Only then may its back faces be culled without opening holes.
+fn closed_and_outward(mesh: &TriMesh) -> bool {
+    if !crate::mesh::topology::facts(mesh).is_closed_manifold() {
+        return false;
+    }
+    let weld = mesh.weld_map();
+    let mut directed = std::collections::HashSet::with_capacity(mesh.triangles.len() * 3);
+    let mut volume6 = 0.0f64;
+    for t in &mesh.triangles {
+        let Some(w) = t
+            .iter()
+            .map(|&i| weld.get(i as usize).copied())
+            .collect::<Option<Vec<u32>>>()
+        else {
+            return false;
+        };
+        if w[0] == w[1] || w[1] == w[2] || w[0] == w[2] {
+            continue;
+        }
+        for k in 0..3 {
+            if !directed.insert((w[k], w[(k + 1) % 3])) {
+                return false;
+            }
+        }
+        let [a, b, c] = t.map(|i| mesh.positions[i as usize].as_dvec3());
+        volume6 += a.dot(b.cross(c));
+    }
+    volume6 > 0.0
 }
 
 /// Each undirected edge of `triangles` once, sorted.
