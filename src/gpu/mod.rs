@@ -7,6 +7,7 @@
 
 pub mod bake;
 pub mod gpu_data;
+pub mod lod;
 pub mod render;
 pub mod shaders;
 pub mod ui_paint;

@@ -20,6 +20,11 @@ pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// Colour format of offscreen renders (sRGB: shaders output linear colour).
 pub const OFFSCREEN_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 
+/// Largest on-screen size, pixels, of the cells of the avatar level the viewer draws
+/// ([`super::lod`]). Silhouette error is far below this: a chord of 8 px across a 5 cm-radius
+/// arm seen at 400 px/m strays 0.5 px from the arc.
+pub const DISPLAY_LOD_CELL_PX: f32 = 8.0;
+
 /// Background clear colour (linear).
 const BACKGROUND: wgpu::Color = wgpu::Color {
     r: 0.16,
@@ -306,7 +311,15 @@ pub struct SceneRenderer {
     pipelines: Arc<ScenePipelines>,
     view_buffer: wgpu::Buffer,
     view_group: wgpu::BindGroup,
-    avatar: Option<GpuMesh>,
+    /// The avatar's levels of detail, `(cell size in metres, mesh)`, finest (the mesh itself)
+    /// first.
+    avatar: Vec<(f32, GpuMesh)>,
+    /// Bounding box of the avatar, metres.
+    avatar_bounds: Aabb,
+    /// Largest on-screen size in pixels of a level's cells (None: the full mesh only).
+    lod_max_cell_px: Option<f32>,
+    /// Triangles of the level the last render drew.
+    avatar_drawn_triangles: u32,
     /// The avatar is a closed, consistently outward-wound surface: its back faces are never
     /// seen and are culled.
     avatar_closed: bool,
@@ -577,7 +590,10 @@ impl SceneRenderer {
             pipelines,
             view_buffer,
             view_group,
-            avatar: None,
+            avatar: Vec::new(),
+            avatar_bounds: Aabb::EMPTY,
+            lod_max_cell_px: Some(DISPLAY_LOD_CELL_PX),
+            avatar_drawn_triangles: 0,
             avatar_closed: false,
             grid: None,
             cloth: None,
@@ -602,35 +618,58 @@ impl SceneRenderer {
         self.pipelines.sample_count
     }
 
-    /// Uploads the avatar (None clears it) and rebuilds the ground grid under it.
+    /// Uploads the avatar (None clears it) with its display levels of detail ([`super::lod`]),
+    /// and rebuilds the ground grid under it.
     pub fn set_avatar(&mut self, gpu: &Gpu, avatar: Option<&TriMesh>) {
-        self.avatar = None;
+        self.avatar.clear();
         self.avatar_closed = false;
         let Some(mesh) = avatar.filter(|m| !m.triangles.is_empty()) else {
             self.grid = Some(grid_lines(gpu, 0.0, Vec3::ZERO));
             return;
         };
-        let vertices: Vec<MeshVertex> = mesh
-            .positions
-            .iter()
-            .enumerate()
-            .map(|(i, p)| MeshVertex {
-                position: p.to_array(),
-                normal: mesh.normals.get(i).copied().unwrap_or(Vec3::Y).to_array(),
-            })
-            .collect();
-        let n = vertices.len() as u32;
-        let indices: Vec<u32> = mesh
-            .triangles
-            .iter()
-            .filter(|t| t.iter().all(|&i| i < n))
-            .flatten()
-            .copied()
-            .collect();
-        self.avatar = upload_mesh(gpu, "avatar", &vertices, &indices);
+        let levels = if self.lod_max_cell_px.is_some() {
+            super::lod::levels(mesh)
+        } else {
+            vec![(0.0, mesh.clone())]
+        };
+        for (cell_m, m) in &levels {
+            let vertices: Vec<MeshVertex> = m
+                .positions
+                .iter()
+                .enumerate()
+                .map(|(i, p)| MeshVertex {
+                    position: p.to_array(),
+                    normal: m.normals.get(i).copied().unwrap_or(Vec3::Y).to_array(),
+                })
+                .collect();
+            let n = vertices.len() as u32;
+            let indices: Vec<u32> = m
+                .triangles
+                .iter()
+                .filter(|t| t.iter().all(|&i| i < n))
+                .flatten()
+                .copied()
+                .collect();
+            if let Some(g) = upload_mesh(gpu, "avatar", &vertices, &indices) {
+                self.avatar.push((*cell_m, g));
+            }
+        }
         self.avatar_closed = closed_and_outward(mesh);
         let b = mesh.aabb();
+        self.avatar_bounds = b;
         self.grid = Some(grid_lines(gpu, b.min.y, b.center()));
+    }
+
+    /// Display levels of detail of the avatar: drawn coarse enough that its cells are at most
+    /// `max_cell_px` pixels on screen (None: always the full mesh, as offscreen renders do).
+    /// Takes effect at the next [`Self::set_avatar`].
+    pub fn set_lod(&mut self, max_cell_px: Option<f32>) {
+        self.lod_max_cell_px = max_cell_px.filter(|v| v.is_finite() && *v > 0.0);
+    }
+
+    /// Triangles of the avatar level drawn by the last [`Self::render`] (0 before any).
+    pub fn avatar_triangles_drawn(&self) -> u32 {
+        self.avatar_drawn_triangles
     }
 
     /// Uploads this frame's cloth (None clears it); buffers are reused while sizes allow. The
@@ -838,8 +877,19 @@ impl SceneRenderer {
                 draw_mesh(&mut pass, m, &p.cloth_pipeline, &p.cloth_material);
             }
         }
+        // the coarsest avatar level whose cells stay small on screen, judged at the point of
+        // the avatar's box nearest the eye
+        let level = self.lod_max_cell_px.map_or(0, |max_px| {
+            let near = eye.clamp(self.avatar_bounds.min, self.avatar_bounds.max);
+            let dist = (near - eye).length().max(1e-3);
+            let px_per_m = h / (2.0 * dist * (0.5 * camera.fov_y).tan());
+            let cells: Vec<f32> = self.avatar.iter().map(|(c, _)| *c).collect();
+            super::lod::pick(&cells, px_per_m, max_px)
+        });
+        self.avatar_drawn_triangles = 0;
         if options.avatar {
-            if let Some(m) = &self.avatar {
+            if let Some((_, m)) = self.avatar.get(level) {
+                self.avatar_drawn_triangles = m.index_count / 3;
                 let pipeline = if self.avatar_closed {
                     &p.avatar_pipeline
                 } else {
@@ -1060,6 +1110,8 @@ pub fn render_offscreen(
     }
     let samples = supported_samples(gpu, OFFSCREEN_FORMAT, 4);
     let mut renderer = SceneRenderer::new(gpu, OFFSCREEN_FORMAT, samples)?;
+    // pictures are for keeping: the full avatar mesh, whatever the zoom
+    renderer.set_lod(None);
     let (texture, targets) = gpu.scoped("offscreen render", || {
         renderer.set_avatar(gpu, scene.avatar);
         renderer.set_cloth(gpu, scene.cloth);

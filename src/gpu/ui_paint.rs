@@ -448,6 +448,12 @@ impl UiPainter {
         );
     }
 
+    /// Triangles uploaded by the last [`Self::prepare`] (a software rasteriser's cost grows
+    /// with them).
+    pub fn triangles(&self) -> usize {
+        self.indices.len() / 3
+    }
+
     /// Records the triangles of the last [`Self::prepare`] into `pass` (whose target has the
     /// prepared screen's size). Meshes whose texture is unknown are skipped.
     pub fn render(&self, pass: &mut wgpu::RenderPass<'_>, screen: &Screen) {
