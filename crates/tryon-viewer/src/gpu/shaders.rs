@@ -4,7 +4,7 @@
 
 /// `shaders/include/view.wgsl`: the `View` uniform struct ([`super::gpu_data::ViewUniforms`])
 /// and its binding (group 0, binding 0), shared by the scene passes.
-pub const VIEW_SNIPPET: &str = include_str!("../../shaders/include/view.wgsl");
+pub const VIEW_SNIPPET: &str = include_str!("../../../../shaders/include/view.wgsl");
 
 /// One pipeline's shader: its file under `shaders/` and the snippets it is assembled from.
 #[derive(Debug, Clone, Copy)]
@@ -44,35 +44,35 @@ const VIEW: (&str, &str) = ("view.wgsl", VIEW_SNIPPET);
 pub const MESH: ShaderSource = ShaderSource {
     name: "mesh.wgsl",
     snippets: &[VIEW],
-    body: include_str!("../../shaders/mesh.wgsl"),
+    body: include_str!("../../../../shaders/mesh.wgsl"),
 };
 
 /// The line pass (grid, wireframe).
 pub const LINES: ShaderSource = ShaderSource {
     name: "lines.wgsl",
     snippets: &[VIEW],
-    body: include_str!("../../shaders/lines.wgsl"),
+    body: include_str!("../../../../shaders/lines.wgsl"),
 };
 
 /// The particle-dot pass.
 pub const POINTS: ShaderSource = ShaderSource {
     name: "points.wgsl",
     snippets: &[VIEW],
-    body: include_str!("../../shaders/points.wgsl"),
+    body: include_str!("../../../../shaders/points.wgsl"),
 };
 
 /// The body-map bake pass.
 pub const BAKE: ShaderSource = ShaderSource {
     name: "bake.wgsl",
     snippets: &[],
-    body: include_str!("../../shaders/bake.wgsl"),
+    body: include_str!("../../../../shaders/bake.wgsl"),
 };
 
 /// The panel pass (egui's triangles).
 pub const UI: ShaderSource = ShaderSource {
     name: "ui.wgsl",
     snippets: &[],
-    body: include_str!("../../shaders/ui.wgsl"),
+    body: include_str!("../../../../shaders/ui.wgsl"),
 };
 
 /// Every shader a pipeline loads.
