@@ -514,6 +514,7 @@ impl WindowState {
         }
         let t_poll = Instant::now();
         let draping = self.model.poll();
+        self.timing.stamp_render(&mut self.model.history);
         let poll_ms = t_poll.elapsed().as_secs_f64() * 1e3;
         // UI pass
         let raw = self.egui_state.take_egui_input(&self.window);
@@ -794,9 +795,8 @@ impl WindowState {
             wait_ms,
             draping,
         });
-        if let Some(s) = self.model.history.back_mut() {
-            s.render_ms = render_ms;
-        }
+        self.timing.last_render_ms = render_ms;
+        self.timing.stamp_render(&mut self.model.history);
         if shot {
             match self.save_screenshot(window_shot.as_ref()) {
                 Ok(p) => self

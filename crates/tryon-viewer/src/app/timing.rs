@@ -146,6 +146,10 @@ pub struct FrameTimes {
     pub cloth_uploads: u64,
     /// Avatar uploads so far.
     pub avatar_uploads: u64,
+    /// Wall time of the last redraw's render phases, ms: uploads, recording, waiting for the
+    /// swapchain image and `present` (which waits for the rasteriser), so on a software
+    /// adapter it is the real cost of drawing a frame.
+    pub last_render_ms: f64,
 }
 
 impl FrameTimes {
@@ -160,6 +164,20 @@ impl FrameTimes {
             scene_passes: 0,
             cloth_uploads: 0,
             avatar_uploads: 0,
+            last_render_ms: 0.0,
+        }
+    }
+
+    /// Gives the newest simulated frame in `history` the render time of the last redraw. A
+    /// sample arrives before the redraw that shows it has rendered, so without this the stats
+    /// panel would show the new sample's empty render time (0.00 ms) on every frame while
+    /// draping.
+    pub fn stamp_render(
+        &self,
+        history: &mut std::collections::VecDeque<super::model::FrameSample>,
+    ) {
+        if let Some(s) = history.back_mut() {
+            s.render_ms = self.last_render_ms;
         }
     }
 
@@ -300,6 +318,16 @@ mod tests {
         assert_eq!(percentile(&v, 1.0), 100.0);
         assert_eq!(percentile(&[7.0], 0.95), 7.0);
         assert_eq!(percentile(&[], 0.5), 0.0);
+    }
+
+    #[test]
+    fn a_new_sample_shows_the_last_render_time_not_zero() {
+        let mut t = FrameTimes::new(TimingMode::Off);
+        let mut history = std::collections::VecDeque::new();
+        history.push_back(super::super::model::FrameSample::default());
+        t.last_render_ms = 42.5;
+        t.stamp_render(&mut history);
+        assert_eq!(history.back().map(|s| s.render_ms), Some(42.5));
     }
 
     #[test]
