@@ -30,7 +30,7 @@ struct Cluster {
 /// remaining one appears once. Returns the mesh unchanged when `cell_m` is not positive.
 pub fn simplify(mesh: &TriMesh, cell_m: f32) -> TriMesh {
     let bounds = mesh.aabb();
-    if !(cell_m > 0.0 && cell_m.is_finite()) || !bounds.is_valid() {
+    if !(cell_m > 0.0 && cell_m.is_finite() && bounds.is_valid()) {
         return mesh.clone();
     }
     let cell = cell_m as f64;
