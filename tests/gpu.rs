@@ -519,7 +519,7 @@ fn app_scripted_session_under_xvfb() {
     std::fs::write(tmp.join("session.txt"), script).expect("write the script");
     let avatar = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/mannequin.glb");
     let out = Command::new(env!("CARGO_BIN_EXE_tryon"))
-        .args(["view", "--garment", "sheet:900", "--avatar"])
+        .args(["--garment", "sheet:900", "--avatar"]) // top-level viewer flags, no subcommand
         .arg(&avatar)
         .env("DISPLAY", &display)
         .env_remove("WAYLAND_DISPLAY")

@@ -559,12 +559,7 @@ pub struct Model {
 
 /// A handle on the same device and queue for a background job (wgpu handles are shared).
 fn gpu_handle(gpu: &Gpu) -> Gpu {
-    Gpu {
-        instance: gpu.instance.clone(),
-        adapter: gpu.adapter.clone(),
-        device: gpu.device.clone(),
-        queue: gpu.queue.clone(),
-    }
+    gpu.share()
 }
 
 impl Model {

@@ -53,10 +53,22 @@ pub struct Gpu {
     pub queue: wgpu::Queue,
     /// Scene pipelines compiled so far (one set per colour format and sample count), shared by
     /// every view that draws with them ([`render::ScenePipelines::shared`]).
-    scene_pipelines: std::sync::Mutex<Vec<std::sync::Arc<render::ScenePipelines>>>,
+    scene_pipelines: std::sync::Arc<std::sync::Mutex<Vec<std::sync::Arc<render::ScenePipelines>>>>,
 }
 
 impl Gpu {
+    /// Another handle on the same instance, adapter, device, queue and pipeline cache (wgpu
+    /// handles are shared), for a background job.
+    pub fn share(&self) -> Gpu {
+        Gpu {
+            instance: self.instance.clone(),
+            adapter: self.adapter.clone(),
+            device: self.device.clone(),
+            queue: self.queue.clone(),
+            scene_pipelines: self.scene_pipelines.clone(),
+        }
+    }
+
     /// Device for offscreen work only (no window); backends from `WGPU_BACKEND`.
     pub fn new_headless() -> Result<Gpu, GpuError> {
         let instance =
