@@ -270,9 +270,9 @@ impl ParamSpec {
             && (!self.integer || v.fract() == 0.0)
     }
 
-    /// `v` forced into the range; NaN gives the default.
+    /// `v` forced into the range; a non-finite value (NaN, ±∞) gives the default.
     pub fn clamp(&self, v: f64) -> f64 {
-        if v.is_nan() {
+        if !v.is_finite() {
             return self.default_value();
         }
         let c = v.clamp(self.range.0, self.range.1);
@@ -668,7 +668,8 @@ impl SimParams {
         Ok(())
     }
 
-    /// Copy with every field forced into its valid range (NaN becomes the default), for sliders.
+    /// Copy with every field forced into its valid range (NaN and ±∞ become the default), for
+    /// sliders.
     pub fn clamped(&self) -> SimParams {
         let mut c = self.clone();
         for s in SPECS {

@@ -323,7 +323,7 @@ impl Worker {
                 collision: mode,
                 ..s.params.clone()
             };
-            let mut sim = Simulation::new(s.cloth.clone(), (*s.maps).clone(), params);
+            let mut sim = Simulation::new(s.cloth.clone(), s.maps.clone(), params);
             sim.weld = s.weld;
             self.lanes.push(Lane {
                 base_pinned: s.cloth.pinned.clone(),
@@ -424,7 +424,7 @@ impl Worker {
             }
             WorkerCmd::Maps(m) => {
                 for l in &mut self.lanes {
-                    l.sim.set_maps((*m).clone());
+                    l.sim.set_maps(m.clone());
                 }
                 if let Some(s) = &mut self.scene {
                     s.maps = m;
