@@ -1,15 +1,15 @@
 //! Criterion kernels of the collision methods on trajectories recorded from a real drape (the
 //! GarmentCode t-shirt on the MakeHuman male, falling back to the bunny sheet): one step of
-//! collision + response for continuous and discrete at several map sizes (the optimised,
-//! parallel `collide_particles`), the serial reference pass at 1024 and the exact reference,
-//! and the CPU bake. `tryon perf --only collide` gives the side-by-side ratios.
+//! collision + response for continuous and discrete at several map sizes (the parallel
+//! `collide_particles`, through the packed map view), the same kernel through the plain maps at
+//! 1024 and the exact reference, and the CPU bake. `tryon perf --only collide` gives the side-by-side ratios.
 //! `cargo bench --no-default-features --bench collision`.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use tryon::bake::bake_cpu;
 use tryon::bench::queries::{self, DrapeCollider, QuerySet};
 use tryon::bench::{Collider, ExactRef};
-use tryon::collide::reference::collide_particles_reference;
+use tryon::collide::{collide_particles_with, ContactParams, ParticleView};
 use tryon::params::{CollisionMode, SimParams};
 
 fn kernels(c: &mut Criterion) {
@@ -64,23 +64,23 @@ fn kernels(c: &mut Criterion) {
             });
         }
     }
-    // the serial straightforward pass the optimised `collide_particles` is checked against
-    g.bench_function("continuous_reference_1024", |b| {
+    // the same kernel through the plain maps (no packed view)
+    g.bench_function("continuous_plain_maps_1024", |b| {
         let mut in_contact = vec![false; snap.pos.len()];
+        let contact = ContactParams::from(&params);
         b.iter_batched(
             || (snap.pos.clone(), snap.vel.clone()),
             |(mut pos, mut vel)| {
-                collide_particles_reference(
+                collide_particles_with(
                     &maps_1024,
-                    CollisionMode::Continuous,
-                    params.friction,
-                    params.restitution,
-                    params.slide,
-                    &snap.prev,
-                    &mut pos,
-                    &mut vel,
-                    &snap.pinned,
-                    &mut in_contact,
+                    &contact,
+                    ParticleView {
+                        prev: &snap.prev,
+                        pos: &mut pos,
+                        vel: &mut vel,
+                        pinned: &snap.pinned,
+                        in_contact: &mut in_contact,
+                    },
                 )
             },
             criterion::BatchSize::LargeInput,

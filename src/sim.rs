@@ -3,7 +3,7 @@
 
 use crate::cloth::sleep::SleepState;
 use crate::cloth::{step, Cloth, StepPlan};
-use crate::collide::{collide_particles, BodyMaps, CollisionStats};
+use crate::collide::{collide_particles, BodyMaps, CollisionStats, ContactParams, ParticleView};
 use crate::params::SimParams;
 use glam::Vec3;
 use std::time::Instant;
@@ -242,15 +242,14 @@ impl Simulation {
                 degenerate,
             } = collide_particles(
                 &self.maps,
-                p.collision,
-                p.friction,
-                p.restitution,
-                p.slide,
-                &c.prev,
-                &mut c.pos,
-                &mut c.vel,
-                if sleeping { &skip } else { &c.pinned },
-                &mut c.in_contact,
+                &ContactParams::from(p),
+                ParticleView {
+                    prev: &c.prev,
+                    pos: &mut c.pos,
+                    vel: &mut c.vel,
+                    pinned: if sleeping { &skip } else { &c.pinned },
+                    in_contact: &mut c.in_contact,
+                },
             );
             let t2 = Instant::now();
             fs.cloth_ms += (t1 - t0).as_secs_f64() * 1e3;

@@ -12,7 +12,9 @@ use tryon::body::shapes::uv_sphere;
 use tryon::cloth::sheet::sheet_cloth;
 use tryon::cloth::step::{accumulate_forces, integrate, stable_step};
 use tryon::cloth::Cloth;
-use tryon::collide::{self, detect, is_inside, response, BodyMaps, ContactKind, Detection};
+use tryon::collide::{
+    self, detect, is_inside, reference, response, BodyMaps, ContactParams, Detection, ParticleView,
+};
 use tryon::params::{CollisionMode, SimParams};
 
 /// Cases per property: `PROPTEST_CASES` when set, else `default`.
@@ -61,6 +63,21 @@ fn mode(continuous: bool) -> CollisionMode {
     }
 }
 
+/// The contact parameters of one property case.
+fn contact_params(
+    mode: CollisionMode,
+    friction: f32,
+    restitution: f32,
+    slide: bool,
+) -> ContactParams {
+    ContactParams {
+        mode,
+        friction,
+        restitution,
+        slide,
+    }
+}
+
 /// Unit-cube coordinates in `[-0.1, 1.1]` (a little beyond the body box) and a displacement.
 fn segment() -> impl Strategy<Value = ([f32; 3], [f32; 3])> {
     (
@@ -76,35 +93,23 @@ fn world_segment(m: &BodyMaps, s: &([f32; 3], [f32; 3]), reach_m: f32) -> (Vec3,
     (prev, prev + Vec3::from(s.1) * reach_m)
 }
 
-/// The contact normal `collide_particles` uses for a particle that moved `prev → p`
-/// (detection's normal, reversed motion where it points along the motion), or None when
-/// the particle is not inside.
+/// The contact normal `collide_particles` uses for a particle that moved `prev → p` (the
+/// kernel's own rule, `response::contact_normal`: the properties below are about what Eq. (5)
+/// does along that normal, not about how it is chosen), or None when the particle is not
+/// inside.
 fn used_normal(m: &BodyMaps, mode: CollisionMode, prev: Vec3, p: Vec3) -> Option<Vec3> {
     match detect(m, mode, prev, p) {
         Detection::Outside => None,
-        Detection::Inside(c) => {
-            let motion = p - prev;
-            if c.kind != ContactKind::NearestZ
-                && motion.dot(c.normal) >= 0.0
-                && motion.length_squared() > 0.0
-            {
-                Some(-motion.normalize())
-            } else {
-                Some(c.normal)
-            }
-        }
+        Detection::Inside(c) => Some(response::contact_normal(&c, p - prev)),
     }
 }
 
 /// One batch of particles through `collide_particles`; returns (prev, before, after, vel
 /// before, vel after, in_contact).
-#[allow(clippy::type_complexity, clippy::too_many_arguments)]
+#[allow(clippy::type_complexity)]
 fn run_batch(
     m: &BodyMaps,
-    mode: CollisionMode,
-    friction: f32,
-    restitution: f32,
-    slide: bool,
+    params: ContactParams,
     segs: &[([f32; 3], [f32; 3])],
     vels: &[[f32; 3]],
     reach_m: f32,
@@ -125,15 +130,14 @@ fn run_batch(
     let mut contact = vec![false; pos.len()];
     collide::collide_particles(
         m,
-        mode,
-        friction,
-        restitution,
-        slide,
-        &prev,
-        &mut pos,
-        &mut vel,
-        &pinned,
-        &mut contact,
+        &params,
+        ParticleView {
+            prev: &prev,
+            pos: &mut pos,
+            vel: &mut vel,
+            pinned: &pinned,
+            in_contact: &mut contact,
+        },
     );
     (prev, pos0, pos, vel0, vel, contact)
 }
@@ -149,17 +153,22 @@ fn grazing_swept_contact_ends_outside() {
     assert!(!is_inside(m, prev[0]) && is_inside(m, pos[0]));
     let mut vel = vec![Vec3::ZERO];
     let mut contact = vec![false];
+    let params = ContactParams {
+        mode: CollisionMode::Continuous,
+        friction: 0.0,
+        restitution: 0.0,
+        slide: false,
+    };
     collide::collide_particles(
         m,
-        CollisionMode::Continuous,
-        0.0,
-        0.0,
-        false,
-        &prev,
-        &mut pos,
-        &mut vel,
-        &[false],
-        &mut contact,
+        &params,
+        ParticleView {
+            prev: &prev,
+            pos: &mut pos,
+            vel: &mut vel,
+            pinned: &[false],
+            in_contact: &mut contact,
+        },
     );
     assert!(contact[0]);
     assert!(!is_inside(m, pos[0]), "ended inside at {}", pos[0]);
@@ -168,7 +177,8 @@ fn grazing_swept_contact_ends_outside() {
 proptest! {
     #![proptest_config(config(48))]
 
-    /// After the response no particle is inside the body as the maps see it (Eq. 4), for
+    /// After the response no particle is inside the body as the maps see it (Eq. 4: the
+    /// kernel's test and the independent `collide::reference`), for
     /// random segments around the sphere and the mannequin, both modes, slide on and off.
     #[test]
     fn no_particle_is_inside_after_response(
@@ -182,8 +192,14 @@ proptest! {
         let m = maps(mannequin);
         let mode = mode(continuous);
         let (prev, before, after, _, _, _) =
-            run_batch(m, mode, friction, 0.0, slide, &segs, &vels, 0.05);
+            run_batch(m, contact_params(mode, friction, 0.0, slide), &segs, &vels, 0.05);
         for i in 0..after.len() {
+            // the kernel's own Eq. (4), and the independent reference's (up to rounding)
+            prop_assert!(
+                !reference::inside(m, after[i]) || reference::margin_m(m, after[i]) < 1e-6,
+                "particle {i} ({mode:?}, slide {slide}) ended inside at {} by the reference",
+                after[i]
+            );
             prop_assert!(
                 !is_inside(m, after[i]),
                 "particle {i} ({mode:?}, slide {slide}) moved {} (inside: {}) -> {} ended inside at {}",
@@ -213,7 +229,7 @@ proptest! {
         let m = maps(mannequin);
         let mode = mode(continuous);
         let (prev, before, _, vel0, vel, contact) =
-            run_batch(m, mode, friction, 0.0, slide, &segs, &vels, 0.05);
+            run_batch(m, contact_params(mode, friction, 0.0, slide), &segs, &vels, 0.05);
         for i in 0..vel.len() {
             let Some(n) = used_normal(m, mode, prev[i], before[i]) else {
                 prop_assert!(!contact[i]);
@@ -251,7 +267,7 @@ proptest! {
         let m = maps(mannequin);
         let mode = mode(continuous);
         let (prev, before, _, vel0, vel, _) =
-            run_batch(m, mode, 1.0, restitution, slide, &segs, &vels, 0.05);
+            run_batch(m, contact_params(mode, 1.0, restitution, slide), &segs, &vels, 0.05);
         for i in 0..vel.len() {
             if let Some(n) = used_normal(m, mode, prev[i], before[i]) {
                 let t = vel[i] - vel[i].dot(n) * n;

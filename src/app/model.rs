@@ -10,8 +10,7 @@
 
 use super::worker::{LaneSnapshot, SceneInput, SimWorker, Snapshot, WorkerCmd};
 use crate::cloth::Cloth;
-use crate::collide::maps::{BodyMaps, FAR};
-use crate::collide::Side;
+use crate::collide::maps::BodyMaps;
 use crate::gpu::bake::GpuBaker;
 use crate::gpu::render::{OrbitCamera, RenderOptions};
 use crate::gpu::Gpu;
@@ -493,20 +492,11 @@ impl Model {
     }
 }
 
-/// Particles that the maps' point test (§2.4 steps 1–3) finds inside the ε-offset body.
+/// Particles that the maps' point test (Eq. 4, the collision kernel's own inside test) finds
+/// inside the ε-offset body.
 pub fn count_inside(maps: &BodyMaps, positions: &[glam::Vec3]) -> usize {
-    let aabb = maps.frame.aabb();
     positions
         .iter()
-        .filter(|&&p| {
-            if !aabb.contains(p) {
-                return false;
-            }
-            [Side::Front, Side::Back].iter().all(|&side| {
-                let i = maps.frame.to_side_image(p, side, maps.size);
-                let z = maps.depth_at(side, i.x.floor() as i32, i.y.floor() as i32);
-                z < FAR && z <= i.z
-            })
-        })
+        .filter(|&&p| crate::collide::is_inside(maps, p))
         .count()
 }

@@ -23,7 +23,9 @@ pub mod run;
 pub use exact_ref::ExactRef;
 pub use run::{run_bench, BenchConfig, BenchResults, Row};
 
-use crate::collide::{response, BodyMaps, CollisionStats, ContactKind, Detection};
+use crate::collide::{
+    response, BodyMaps, CollisionStats, ContactKind, ContactParams, Detection, ParticleView,
+};
 use crate::params::{CollisionMode, SimParams};
 use glam::Vec3;
 
@@ -74,7 +76,7 @@ impl Collider<'_> {
     #[inline]
     pub fn detect(&self, prev: Vec3, p: Vec3) -> Detection {
         match self {
-            Collider::Image(maps, mode) => crate::collide::detect(maps, *mode, prev, p),
+            Collider::Image(maps, mode) => crate::collide::detect(*maps, *mode, prev, p),
             Collider::Exact(e) => e.detect(prev, p),
         }
     }
@@ -95,26 +97,29 @@ impl Collider<'_> {
         match self {
             Collider::Image(maps, mode) => crate::collide::collide_particles(
                 maps,
-                *mode,
-                p.friction,
-                p.restitution,
-                p.slide,
-                prev,
-                pos,
-                vel,
-                pinned,
-                in_contact,
+                &ContactParams {
+                    mode: *mode,
+                    ..ContactParams::from(p)
+                },
+                ParticleView {
+                    prev,
+                    pos,
+                    vel,
+                    pinned,
+                    in_contact,
+                },
             ),
             Collider::Exact(e) => collide_exact(
                 e,
                 false,
-                p.friction,
-                p.restitution,
-                prev,
-                pos,
-                vel,
-                pinned,
-                in_contact,
+                &ContactParams::from(p),
+                ParticleView {
+                    prev,
+                    pos,
+                    vel,
+                    pinned,
+                    in_contact,
+                },
             ),
         }
     }
@@ -122,18 +127,21 @@ impl Collider<'_> {
 
 /// The exact counterpart of `collide::collide_particles`. With `swept_only` the winding number
 /// is skipped ([`ExactRef::detect_swept_only`], for the exact drape driver).
-#[allow(clippy::too_many_arguments)]
+/// Uses the friction and restitution of `params` (never slides, see [`Collider::collide`]).
 pub fn collide_exact(
     e: &ExactRef,
     swept_only: bool,
-    friction: f32,
-    restitution: f32,
-    prev: &[Vec3],
-    pos: &mut [Vec3],
-    vel: &mut [Vec3],
-    pinned: &[bool],
-    in_contact: &mut [bool],
+    params: &ContactParams,
+    particles: ParticleView<'_>,
 ) -> CollisionStats {
+    let ParticleView {
+        prev,
+        pos,
+        vel,
+        pinned,
+        in_contact,
+    } = particles;
+    let (friction, restitution) = (params.friction, params.restitution);
     let mut stats = CollisionStats::default();
     for i in 0..pos.len() {
         if pinned[i] || !e.aabb.contains(pos[i]) {

@@ -1,15 +1,18 @@
 //! `tryon perf` area `collide`: one step of collision + response on recorded draped states,
-//! the optimised [`collide_particles`] (1 and 2 threads) beside the serial reference
-//! ([`collide_particles_reference`]), the discrete mode and the exact mesh reference, in one
-//! process run so the ratios hold on a noisy machine. Every optimised row is checked
-//! bit-for-bit against the reference's answer on the same input.
+//! the collision kernel through the packed map view ([`PackedMaps`], what
+//! [`collide_particles`] uses; 1 and 2 threads) beside the same kernel through the plain maps
+//! (1 thread), for both modes, and the exact mesh reference, in one process run so the ratios
+//! hold on a noisy machine. Every packed row is checked bit-for-bit against the plain view's
+//! answer on the same input (one kernel, two views: they must agree).
 
 use super::perf::{with_threads, PerfConfig, PerfRow};
 use super::queries::{self, DrapeCollider, QuerySet, Snapshot};
 use super::{collide_exact, Collider, ExactRef};
 use crate::bake::bake_cpu;
-use crate::collide::reference::{collide_particles_reference, CollideFn};
-use crate::collide::{collide_particles, is_inside, BodyMaps, CollisionStats, Side};
+use crate::collide::{
+    collide_particles_with, is_inside, BodyMaps, CollisionStats, ContactParams, MapView,
+    PackedMaps, ParticleView, Side,
+};
 use crate::params::{CollisionMode, SimParams};
 use glam::Vec3;
 use std::time::Instant;
@@ -26,14 +29,32 @@ struct Outcome {
     stats: Vec<CollisionStats>,
 }
 
-/// Runs `f` on every snapshot of `snaps` from fresh copies (one step each).
-fn outcome(
-    f: CollideFn,
-    maps: &BodyMaps,
-    mode: CollisionMode,
-    p: &SimParams,
-    snaps: &[Snapshot],
-) -> Outcome {
+/// One pass of the kernel through `view` on the slices of one snapshot (or piece of one).
+fn pass<V: MapView>(
+    view: &V,
+    params: &ContactParams,
+    prev: &[Vec3],
+    pos: &mut [Vec3],
+    vel: &mut [Vec3],
+    pinned: &[bool],
+    in_contact: &mut [bool],
+) -> CollisionStats {
+    collide_particles_with(
+        view,
+        params,
+        ParticleView {
+            prev,
+            pos,
+            vel,
+            pinned,
+            in_contact,
+        },
+    )
+}
+
+/// Runs the kernel through `view` on every snapshot of `snaps` from fresh copies (one step
+/// each).
+fn outcome<V: MapView>(view: &V, params: &ContactParams, snaps: &[Snapshot]) -> Outcome {
     let mut o = Outcome {
         pos: Vec::new(),
         vel: Vec::new(),
@@ -43,17 +64,8 @@ fn outcome(
     for s in snaps {
         let (mut pos, mut vel) = (s.pos.clone(), s.vel.clone());
         let mut c = vec![false; s.pos.len()];
-        o.stats.push(f(
-            maps,
-            mode,
-            p.friction,
-            p.restitution,
-            p.slide,
-            &s.prev,
-            &mut pos,
-            &mut vel,
-            &s.pinned,
-            &mut c,
+        o.stats.push(pass(
+            view, params, &s.prev, &mut pos, &mut vel, &s.pinned, &mut c,
         ));
         o.pos.extend(pos);
         o.vel.extend(vel);
@@ -166,6 +178,7 @@ fn measure_case(
     cfg: &PerfConfig,
     case: &str,
     maps: &BodyMaps,
+    packed: &PackedMaps,
     exact: &ExactRef,
     exact_particles: usize,
     p: &SimParams,
@@ -183,7 +196,7 @@ fn measure_case(
             s.pos
                 .iter()
                 .zip(&s.pinned)
-                .filter(|(&q, &pin)| !pin && is_inside(maps, q))
+                .filter(|(&q, &pin)| !pin && is_inside(packed, q))
                 .count()
         })
         .sum();
@@ -214,28 +227,20 @@ fn measure_case(
         note: String::new(),
     };
     for mode in [CollisionMode::Continuous, CollisionMode::Discrete] {
-        let want = outcome(collide_particles_reference, maps, mode, p, snaps);
-        let timed = |f: CollideFn| {
-            time_pass(reps, snaps, |prev, pos, vel, pinned, c| {
-                std::hint::black_box(f(
-                    maps,
-                    mode,
-                    p.friction,
-                    p.restitution,
-                    p.slide,
-                    prev,
-                    pos,
-                    vel,
-                    pinned,
-                    c,
-                ));
-            })
+        let params = ContactParams {
+            mode,
+            ..ContactParams::from(p)
         };
-        let (reference_s, reference_min) = with_threads(1, || timed(collide_particles_reference))?;
+        let want = outcome(maps, &params, snaps);
+        let (plain_s, plain_min) = with_threads(1, || {
+            time_pass(reps, snaps, |prev, pos, vel, pinned, c| {
+                std::hint::black_box(pass(maps, &params, prev, pos, vel, pinned, c));
+            })
+        })?;
         let name = mode.name();
-        let mut r = row(&format!("{name} reference"), 1, items, reference_s, reps);
-        robust.push((r.variant.clone(), 1, reference_min * 1e9 / items as f64));
-        r.note = format!("robust {:.1} ns", reference_min * 1e9 / items as f64);
+        let mut r = row(&format!("{name} plain maps"), 1, items, plain_s, reps);
+        robust.push((r.variant.clone(), 1, plain_min * 1e9 / items as f64));
+        r.note = format!("robust {:.1} ns", plain_min * 1e9 / items as f64);
         if mode == CollisionMode::Continuous {
             r.note = format!("{}; {frac}", r.note);
         }
@@ -243,20 +248,22 @@ fn measure_case(
         for threads in [1usize, 2] {
             let ((s, min), got) = with_threads(threads, || {
                 (
-                    timed(collide_particles),
-                    outcome(collide_particles, maps, mode, p, snaps),
+                    time_pass(reps, snaps, |prev, pos, vel, pinned, c| {
+                        std::hint::black_box(pass(packed, &params, prev, pos, vel, pinned, c));
+                    }),
+                    outcome(packed, &params, snaps),
                 )
             })?;
-            let mut r = row(&format!("{name} optimised"), threads, items, s, reps);
+            let mut r = row(&format!("{name} packed"), threads, items, s, reps);
             robust.push((r.variant.clone(), threads, min * 1e9 / items as f64));
             r.note = format!(
-                "robust {:.1} ns = {:.3e} particles/s; {:.2}x the reference (median), {:.2}x (robust); {}",
+                "robust {:.1} ns = {:.3e} particles/s; {:.2}x the plain maps (median), {:.2}x (robust); {}",
                 min * 1e9 / items as f64,
                 items as f64 / min.max(1e-12),
-                reference_s / s.max(1e-12),
-                reference_min / min.max(1e-12),
+                plain_s / s.max(1e-12),
+                plain_min / min.max(1e-12),
                 if got == want {
-                    "bit-identical to the reference".to_string()
+                    "bit-identical to the plain maps".to_string()
                 } else {
                     let bad = (0..want.pos.len())
                         .filter(|&i| {
@@ -265,7 +272,7 @@ fn measure_case(
                                 || got.in_contact[i] != want.in_contact[i]
                         })
                         .count();
-                    format!("DIFFERS from the reference ({bad} particles)")
+                    format!("DIFFERS from the plain maps ({bad} particles)")
                 }
             );
             rows.push(r);
@@ -283,13 +290,14 @@ fn measure_case(
             std::hint::black_box(collide_exact(
                 exact,
                 false,
-                p.friction,
-                p.restitution,
-                prev,
-                pos,
-                vel,
-                pinned,
-                c,
+                &ContactParams::from(p),
+                ParticleView {
+                    prev,
+                    pos,
+                    vel,
+                    pinned,
+                    in_contact: c,
+                },
             ));
         })
     })?;
@@ -303,21 +311,21 @@ fn measure_case(
     };
     let exact_ns = exact_min * 1e9 / sub_items.max(1) as f64;
     r.note = format!(
-        "first {sub_items} particles of each step, robust {exact_ns:.0} ns; robust ratios exact ÷ continuous optimised: {:.0}x (1 thread), {:.0}x (2 threads); exact ÷ continuous reference {:.0}x",
-        exact_ns / find("continuous optimised", 1),
-        exact_ns / find("continuous optimised", 2),
-        exact_ns / find("continuous reference", 1),
+        "first {sub_items} particles of each step, robust {exact_ns:.0} ns; robust ratios exact ÷ continuous packed: {:.0}x (1 thread), {:.0}x (2 threads); exact ÷ continuous plain maps {:.0}x",
+        exact_ns / find("continuous packed", 1),
+        exact_ns / find("continuous packed", 2),
+        exact_ns / find("continuous plain maps", 1),
     );
     let ratio = format!(
-        "{}; robust ratios continuous ÷ discrete: reference {:.2}, optimised {:.2} (1 thread), {:.2} (2 threads)",
+        "{}; robust ratios continuous ÷ discrete: plain maps {:.2}, packed {:.2} (1 thread), {:.2} (2 threads)",
         rows.iter()
-            .find(|r| r.variant == "discrete reference")
+            .find(|r| r.variant == "discrete plain maps")
             .map_or(String::new(), |r| r.note.clone()),
-        find("continuous reference", 1) / find("discrete reference", 1),
-        find("continuous optimised", 1) / find("discrete optimised", 1),
-        find("continuous optimised", 2) / find("discrete optimised", 2),
+        find("continuous plain maps", 1) / find("discrete plain maps", 1),
+        find("continuous packed", 1) / find("discrete packed", 1),
+        find("continuous packed", 2) / find("discrete packed", 2),
     );
-    if let Some(d) = rows.iter_mut().find(|r| r.variant == "discrete reference") {
+    if let Some(d) = rows.iter_mut().find(|r| r.variant == "discrete plain maps") {
         d.note = ratio;
     }
     rows.push(r);
@@ -350,6 +358,7 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
             snapshots,
             &mut || {},
         );
+        let packed = PackedMaps::new(&maps);
         let exact = ExactRef::new(&scene.body, eps);
         let near = rec.queries.near(&exact.aabb);
         if near.is_empty() {
@@ -364,6 +373,7 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
             cfg,
             &format!("{} {k}k resampled, map {map}", scene.name),
             &maps,
+            &packed,
             &exact,
             exact_particles,
             &params,
@@ -373,6 +383,7 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
             cfg,
             &format!("{} {k}k spatial order, map {map}", scene.name),
             &maps,
+            &packed,
             &exact,
             exact_particles,
             &params,
@@ -387,6 +398,7 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
                 rec.queries.particles()
             ),
             &maps,
+            &packed,
             &exact,
             exact_particles,
             &params,

@@ -12,7 +12,7 @@ use super::exact_ref::ExactRef;
 use super::Collider;
 use crate::cloth::step::{self, StepPlan};
 use crate::cloth::Cloth;
-use crate::collide::{response, CollisionStats};
+use crate::collide::{response, CollisionStats, ContactParams, ParticleView};
 use crate::mesh::import::{load_mesh, Units};
 use crate::mesh::{Aabb, TriMesh};
 use crate::params::SimParams;
@@ -374,13 +374,14 @@ pub fn drape(
                 DrapeCollider::ExactSwept(e) => super::collide_exact(
                     e,
                     true,
-                    p.friction,
-                    p.restitution,
-                    &c.prev,
-                    &mut c.pos,
-                    &mut c.vel,
-                    &c.pinned,
-                    &mut c.in_contact,
+                    &ContactParams::from(&p),
+                    ParticleView {
+                        prev: &c.prev,
+                        pos: &mut c.pos,
+                        vel: &mut c.vel,
+                        pinned: &c.pinned,
+                        in_contact: &mut c.in_contact,
+                    },
                 ),
             };
             let t2 = Instant::now();

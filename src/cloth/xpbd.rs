@@ -26,7 +26,7 @@
 //! and the drape does not depend on the thread count.
 
 use super::Cloth;
-use crate::collide::{collide_particles, BodyMaps, CollisionStats};
+use crate::collide::{collide_particles, BodyMaps, CollisionStats, ContactParams, ParticleView};
 use crate::params::SimParams;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -366,6 +366,7 @@ pub fn update_velocities(cloth: &mut Cloth, h_s: f32) {
 /// one).
 pub fn collide(cloth: &mut Cloth, maps: &BodyMaps, p: &SimParams) -> CollisionStats {
     let c = cloth;
+    let contact = ContactParams::from(p);
     c.pos
         .par_chunks_mut(COLLIDE_CHUNK)
         .zip(c.vel.par_chunks_mut(COLLIDE_CHUNK))
@@ -375,15 +376,14 @@ pub fn collide(cloth: &mut Cloth, maps: &BodyMaps, p: &SimParams) -> CollisionSt
         .map(|((((pos, vel), in_contact), prev), pinned)| {
             collide_particles(
                 maps,
-                p.collision,
-                p.friction,
-                p.restitution,
-                p.slide,
-                prev,
-                pos,
-                vel,
-                pinned,
-                in_contact,
+                &contact,
+                ParticleView {
+                    prev,
+                    pos,
+                    vel,
+                    pinned,
+                    in_contact,
+                },
             )
         })
         .reduce(CollisionStats::default, |a, b| CollisionStats {

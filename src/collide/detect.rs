@@ -7,7 +7,7 @@
 //!   the body when it is inside on both sides (Eq. 4).
 //! - **The surface** a map describes is bilinear between pixel centres where the four pixels
 //!   around a point are covered, and the pixel's own depth at silhouettes
-//!   ([`BodyMaps::surface_depth`]): a continuous surface rather than a staircase of pixels, so
+//!   ([`super::MapView::surface_depth_in`], written once for every map view): a continuous surface rather than a staircase of pixels, so
 //!   resting cloth is not lifted by a stair at every pixel border.
 //! - **The walk** visits every pixel the 2D segment crosses (Amanatides–Woo traversal, the
 //!   "modified" DDA: no pixel skipped, unlike a one-pixel-per-major-step line rasteriser). In
@@ -29,8 +29,9 @@
 //! - The contact point is backed off towards P' by [`BACKOFF_M`] so that it tests outside next
 //!   step instead of exactly on the surface.
 
-use super::frame::{BodyFrame, Side};
-use super::maps::{BodyMaps, FAR};
+use super::frame::Side;
+use super::maps::FAR;
+use super::view::{floor_i32, MapView};
 use crate::params::CollisionMode;
 use glam::{Vec2, Vec3};
 
@@ -72,52 +73,59 @@ pub enum Detection {
     Inside(Contact),
 }
 
-/// Inside test on one side for a point already in that side's image space.
-#[inline]
-fn inside_side(maps: &BodyMaps, side: Side, i: Vec3) -> bool {
-    let d = maps.surface_depth(side, i.x, i.y);
-    d < FAR && i.z >= d
+/// True when world point `p` lies in the body box `[C - size/2, C + size/2]` (outside it every
+/// point is outside the body).
+#[inline(always)]
+pub fn in_box<V: MapView + ?Sized>(maps: &V, p: Vec3) -> bool {
+    let f = maps.frame();
+    let (a, b) = (f.center - 0.5 * f.size, f.center + 0.5 * f.size);
+    p.x >= a.x && p.y >= a.y && p.z >= a.z && p.x <= b.x && p.y <= b.y && p.z <= b.z
 }
 
-/// Eq. (4): is world point `p` inside the ε-offset body as the two maps see it?
-#[inline]
-pub fn is_inside(maps: &BodyMaps, p: Vec3) -> bool {
-    let f = &maps.frame;
-    if !f.aabb().contains(p) {
+/// Eq. (4) on one side for world point `p`.
+#[inline(always)]
+pub fn inside_on<V: MapView + ?Sized>(maps: &V, side: Side, p: Vec3) -> bool {
+    maps.inside_side(side, maps.frame().to_side_image(p, side, maps.size()))
+}
+
+/// Eq. (4): is world point `p` inside the ε-offset body as the two maps see it? Tests the
+/// nearer camera's side first (it rejects a particle resting on that side) and stops at the
+/// first side that says outside.
+#[inline(always)]
+pub fn is_inside<V: MapView + ?Sized>(maps: &V, p: Vec3) -> bool {
+    if !in_box(maps, p) {
         return false;
     }
-    inside_side(
-        maps,
-        Side::Front,
-        f.to_side_image(p, Side::Front, maps.size),
-    ) && inside_side(maps, Side::Back, f.to_side_image(p, Side::Back, maps.size))
+    let near = Side::nearer(maps.frame(), p);
+    inside_on(maps, near, p) && inside_on(maps, near.other(), p)
 }
 
-/// Depth penetration (normalised) of image point `i` on `side`, or None when outside there.
+/// Depth penetration (normalised) of image point `i` on `side` and the surface depth there,
+/// or None when outside on that side.
 #[inline]
-fn penetration(maps: &BodyMaps, side: Side, i: Vec3) -> Option<(f32, f32)> {
+fn penetration<V: MapView + ?Sized>(maps: &V, side: Side, i: Vec3) -> Option<(f32, f32)> {
     let d = maps.surface_depth(side, i.x, i.y);
     (d < FAR && i.z >= d).then_some((i.z - d, d))
 }
 
 /// Bisection steps of the fallback push-out search (1/1024 of its range).
-pub(super) const BISECTIONS: usize = 10;
+const BISECTIONS: usize = 10;
 /// Regula-falsi steps that locate a crossing inside a pixel (exact on a planar patch).
-pub(super) const REFINE_STEPS: usize = 3;
+const REFINE_STEPS: usize = 3;
 
 /// Upper bound on recorded crossings per side (more are ignored; the first ones matter).
-pub(super) const MAX_CANDIDATES: usize = 8;
+const MAX_CANDIDATES: usize = 8;
 
 /// A crossing found by the walk: segment parameter and the pixel entered.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct Candidate {
-    pub(super) t: f32,
-    pub(super) px: i32,
-    pub(super) py: i32,
+struct Candidate {
+    t: f32,
+    px: i32,
+    py: i32,
 }
 
 /// Clips the 2D segment `a + t (b - a)`, t ∈ [0, 1], to the square [0, n]²; returns [t0, t1].
-pub(super) fn clip_to_window(a: Vec2, b: Vec2, n: f32) -> Option<(f32, f32)> {
+fn clip_to_window(a: Vec2, b: Vec2, n: f32) -> Option<(f32, f32)> {
     let d = b - a;
     let (mut t0, mut t1) = (0.0f32, 1.0f32);
     for (p, q) in [(-d.x, a.x), (d.x, n - a.x), (-d.y, a.y), (d.y, n - a.y)] {
@@ -138,26 +146,28 @@ pub(super) fn clip_to_window(a: Vec2, b: Vec2, n: f32) -> Option<(f32, f32)> {
 }
 
 /// Walks the image-space segment `a → b` on one side's depth map and records every
-/// outside→inside crossing (the modified DDA of §2.4). Returns the number recorded.
-fn walk_side(
-    maps: &BodyMaps,
+/// outside→inside crossing (the modified DDA of §2.4). `inside_a` is the side's inside test of
+/// `a`, computed on demand and kept for the caller. Returns the number recorded.
+fn walk_side<V: MapView + ?Sized>(
+    maps: &V,
     side: Side,
     a: Vec3,
     b: Vec3,
+    inside_a: &mut Option<bool>,
     out: &mut [Candidate; MAX_CANDIDATES],
 ) -> usize {
-    let n = maps.size as f32;
+    let size = maps.size() as i32;
     let (a2, b2) = (a.truncate(), b.truncate());
-    let Some((t0, t1)) = clip_to_window(a2, b2, n) else {
+    let Some((t0, t1)) = clip_to_window(a2, b2, size as f32) else {
         return 0;
     };
     let d = b2 - a2;
     let z_at = |t: f32| a.z + (b.z - a.z) * t;
     // state at the start of the walk
-    let mut prev_inside = t0 == 0.0 && inside_side(maps, side, a);
+    let mut prev_inside = t0 == 0.0 && *inside_a.get_or_insert_with(|| maps.inside_side(side, a));
     let start = a2 + d * t0;
-    let mut ix = (start.x.floor() as i32).min(maps.size as i32 - 1);
-    let mut iy = (start.y.floor() as i32).min(maps.size as i32 - 1);
+    let mut ix = floor_i32(start.x).min(size - 1);
+    let mut iy = floor_i32(start.y).min(size - 1);
     let step_x = if d.x > 0.0 { 1 } else { -1 };
     let step_y = if d.y > 0.0 { 1 } else { -1 };
     let inv = |v: f32| {
@@ -242,14 +252,78 @@ fn walk_side(
 
 /// Contact normal at pixel `(px, py)` of `side`, falling back to `fallback`.
 #[inline]
-fn normal_or(maps: &BodyMaps, side: Side, px: i32, py: i32, fallback: Vec3) -> Vec3 {
+fn normal_or<V: MapView + ?Sized>(maps: &V, side: Side, px: i32, py: i32, fallback: Vec3) -> Vec3 {
     maps.normal_at(side, px, py).unwrap_or(fallback)
 }
 
-/// Pushes `p` (inside) to the nearest surface along ±z: the side with the smaller penetration.
-fn nearest_z(maps: &BodyMaps, p: Vec3, motion: Vec3) -> Contact {
-    let f: &BodyFrame = &maps.frame;
-    let n = maps.size;
+/// The direction opposite the motion, or `otherwise` for a particle that did not move.
+#[inline]
+fn against(motion: Vec3, otherwise: Vec3) -> Vec3 {
+    if motion.length_squared() > 0.0 {
+        -motion.normalize()
+    } else {
+        otherwise
+    }
+}
+
+/// Searches `p → p + dir · reach_m` (world metres, `p` inside) by bisection for the least move
+/// that tests outside by Eq. (4): `rounds` halvings from `p` (0) to the far end (1), two
+/// rounds per step, with the inside tests of a round pair issued together (the midpoint and
+/// both candidates for the next one, the same points a plain bisection would visit, so the
+/// same answer; the three reads overlap instead of waiting on each other). Returns the
+/// outside end, as a fraction of the reach, or None when the far end is inside too.
+#[inline]
+pub(super) fn bisect_out<V: MapView + ?Sized>(
+    maps: &V,
+    p: Vec3,
+    far: Vec3,
+    rounds: usize,
+) -> Option<f32> {
+    if is_inside(maps, far) {
+        return None;
+    }
+    let (mut lo, mut hi) = (0.0f32, 1.0f32);
+    let mut left = rounds;
+    while left >= 2 {
+        let mid = 0.5 * (lo + hi);
+        let (ml, mh) = (0.5 * (lo + mid), 0.5 * (mid + hi));
+        let (im, il, ih) = (
+            is_inside(maps, p.lerp(far, mid)),
+            is_inside(maps, p.lerp(far, ml)),
+            is_inside(maps, p.lerp(far, mh)),
+        );
+        if im {
+            lo = mid;
+            if ih {
+                lo = mh;
+            } else {
+                hi = mh;
+            }
+        } else {
+            hi = mid;
+            if il {
+                lo = ml;
+            } else {
+                hi = ml;
+            }
+        }
+        left -= 2;
+    }
+    if left == 1 {
+        // the last round: only its outside end is returned
+        let mid = 0.5 * (lo + hi);
+        if !is_inside(maps, p.lerp(far, mid)) {
+            hi = mid;
+        }
+    }
+    Some(hi)
+}
+
+/// Pushes `p` (inside) to the nearest surface: the side with the smaller depth penetration
+/// gives the surface and its normal (see the module docs).
+fn nearest_z<V: MapView + ?Sized>(maps: &V, p: Vec3, motion: Vec3) -> Contact {
+    let f = maps.frame();
+    let n = maps.size();
     let fi = f.to_side_image(p, Side::Front, n);
     let bi = f.to_side_image(p, Side::Back, n);
     let pf = penetration(maps, Side::Front, fi);
@@ -266,58 +340,46 @@ fn nearest_z(maps: &BodyMaps, p: Vec3, motion: Vec3) -> Contact {
         (None, Some((_, db))) => (Side::Back, bi, db),
         (None, None) => (Side::Front, fi, fi.z),
     };
-    let fallback = match side {
+    let toward_camera = match side {
         Side::Front => Vec3::Z,
         Side::Back => -Vec3::Z,
     };
-    let fallback = if motion.length_squared() > 0.0 {
-        -motion.normalize()
-    } else {
-        fallback
-    };
-    let normal = normal_or(maps, side, i.x.floor() as i32, i.y.floor() as i32, fallback);
-    // Prefer the shortest way out along the surface normal: the z penetration `dz` projected
-    // on the normal reaches the tangent plane (`dz |n_z|`), which on a steep flank is far
-    // shorter than the z move itself. Search up to `dz` along n by bisection.
-    let dz = (i.z - surface).max(0.0) * f.depth_range_m();
-    let far = p + normal * (dz + BACKOFF_M);
-    if dz > 0.0 && !is_inside(maps, far) {
-        let (mut lo, mut hi) = (0.0f32, 1.0f32);
-        for _ in 0..BISECTIONS {
-            let mid = 0.5 * (lo + hi);
-            if is_inside(maps, p.lerp(far, mid)) {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        let point = p.lerp(far, hi) + normal * BACKOFF_M;
-        if !is_inside(maps, point) {
-            return Contact {
-                point,
-                normal,
-                side,
-                t: 1.0,
-                kind: ContactKind::NearestZ,
-            };
-        }
-    }
-    // otherwise straight out along that camera's z: a hair in front of the surface
-    let back_off = BACKOFF_M / f.depth_range_m();
-    let point = f.from_side_image(Vec3::new(i.x, i.y, (surface - back_off).max(0.0)), side, n);
-    Contact {
+    let normal = normal_or(
+        maps,
+        side,
+        floor_i32(i.x),
+        floor_i32(i.y),
+        against(motion, toward_camera),
+    );
+    let contact = |point| Contact {
         point,
         normal,
         side,
         t: 1.0,
         kind: ContactKind::NearestZ,
+    };
+    // Prefer the shortest way out along the surface normal: the z penetration `dz` projected
+    // on the normal reaches the tangent plane (`dz |n_z|`), which on a steep flank is far
+    // shorter than the z move itself. Search up to `dz` along n by bisection.
+    let dz = (i.z - surface).max(0.0) * f.depth_range_m();
+    let far = p + normal * (dz + BACKOFF_M);
+    if dz > 0.0 {
+        if let Some(hi) = bisect_out(maps, p, far, BISECTIONS) {
+            let point = p.lerp(far, hi) + normal * BACKOFF_M;
+            if !is_inside(maps, point) {
+                return contact(point);
+            }
+        }
     }
+    // otherwise straight out along that camera's z: a hair in front of the surface
+    let back_off = BACKOFF_M / f.depth_range_m();
+    contact(f.from_side_image(Vec3::new(i.x, i.y, (surface - back_off).max(0.0)), side, n))
 }
 
 /// The largest segment parameter at or below `t` where `inside` is false, for a segment of
 /// `len` metres whose start (parameter 0) is outside and whose `t` is inside: steps back from
 /// `t` by [`BACKOFF_M`], doubling, until outside, then bisects ([`BISECTIONS`] times).
-pub(super) fn back_off_to_outside(inside: impl Fn(f32) -> bool, t: f32, len: f32) -> f32 {
+fn back_off_to_outside(inside: impl Fn(f32) -> bool, t: f32, len: f32) -> f32 {
     let mut step = if len > 0.0 { BACKOFF_M / len } else { t };
     let mut hi = t; // inside
     let lo = loop {
@@ -340,18 +402,23 @@ pub(super) fn back_off_to_outside(inside: impl Fn(f32) -> bool, t: f32, len: f32
     lo
 }
 
-/// The paper's continuous detection for a particle that moved from `prev` (P') to `p` (P).
-/// Returns the contact on the segment closest to P' (see the module docs for the rules).
-pub fn continuous_contact(maps: &BodyMaps, prev: Vec3, p: Vec3) -> Contact {
+/// The paper's continuous detection for a particle that moved from `prev` (P') to `p` (P),
+/// `p` inside. Returns the contact on the segment closest to P' (see the module docs).
+pub fn continuous_contact<V: MapView + ?Sized>(maps: &V, prev: Vec3, p: Vec3) -> Contact {
     swept_contact(maps, prev, p, true).unwrap_or_else(|| nearest_z(maps, p, p - prev))
 }
 
 /// The swept search of [`continuous_contact`]: the first crossing of `prev → p` into the body
 /// (inside on both maps just after it); with `allow_fallback`, a crossing seen on one map only
 /// is taken when there is none. None when nothing is found.
-fn swept_contact(maps: &BodyMaps, prev: Vec3, p: Vec3, allow_fallback: bool) -> Option<Contact> {
-    let f = &maps.frame;
-    let n = maps.size;
+fn swept_contact<V: MapView + ?Sized>(
+    maps: &V,
+    prev: Vec3,
+    p: Vec3,
+    allow_fallback: bool,
+) -> Option<Contact> {
+    let f = maps.frame();
+    let n = maps.size();
     let motion = p - prev;
     let mut best: Option<(Candidate, Side)> = None;
     let mut fallback: Option<(Candidate, Side)> = None;
@@ -360,33 +427,37 @@ fn swept_contact(maps: &BodyMaps, prev: Vec3, p: Vec3, allow_fallback: bool) -> 
         px: 0,
         py: 0,
     }; MAX_CANDIDATES]; 2];
-    let sides = [Side::Front, Side::Back];
     let mut counts = [0usize; 2];
-    for (k, side) in sides.into_iter().enumerate() {
+    for side in Side::BOTH {
+        let k = side as usize;
         let a = f.to_side_image(prev, side, n);
         let b = f.to_side_image(p, side, n);
         // Both ends inside on this side and in the same pixel: the segment cannot leave the
         // surface and come back in, so there is no crossing to find (the common case of a
         // particle resting on the other side's surface); skip the walk.
-        let same_pixel = a.x.floor() == b.x.floor() && a.y.floor() == b.y.floor();
-        if same_pixel && inside_side(maps, side, a) && inside_side(maps, side, b) {
+        let same_pixel = floor_i32(a.x) == floor_i32(b.x) && floor_i32(a.y) == floor_i32(b.y);
+        let mut inside_a = None;
+        if same_pixel
+            && *inside_a.get_or_insert_with(|| maps.inside_side(side, a))
+            && maps.inside_side(side, b)
+        {
             continue;
         }
-        counts[k] = walk_side(maps, side, a, b, &mut cands[k]);
+        counts[k] = walk_side(maps, side, a, b, &mut inside_a, &mut cands[k]);
     }
-    for k in 0..2 {
-        let other = sides[1 - k];
+    for side in Side::BOTH {
+        let k = side as usize;
         for c in &cands[k][..counts[k]] {
             if fallback.is_none_or(|(fc, _)| c.t < fc.t) {
-                fallback = Some((*c, sides[k]));
+                fallback = Some((*c, side));
             }
             if best.is_some_and(|(bc, _)| bc.t <= c.t) {
                 continue;
             }
             // inside on the other side just after the crossing?
             let probe = prev + motion * (c.t + 1e-3).min(1.0);
-            if inside_side(maps, other, f.to_side_image(probe, other, n)) {
-                best = Some((*c, sides[k]));
+            if inside_on(maps, side.other(), probe) {
+                best = Some((*c, side));
             }
         }
     }
@@ -427,28 +498,25 @@ fn swept_contact(maps: &BodyMaps, prev: Vec3, p: Vec3, allow_fallback: bool) -> 
     })
 }
 
-/// Vassilev et al.'s non-continuous response: back to P', normal from the map chosen by the
-/// sign of the particle's box-space z (front half → front map).
-pub fn discrete_contact(maps: &BodyMaps, prev: Vec3, p: Vec3) -> Contact {
+/// Vassilev et al.'s non-continuous response for a particle inside at `p`: back to P', normal
+/// from the map chosen by the sign of the particle's box-space z (front half → front map).
+pub fn discrete_contact<V: MapView + ?Sized>(maps: &V, prev: Vec3, p: Vec3) -> Contact {
     if is_inside(maps, prev) {
         return nearest_z(maps, p, p - prev);
     }
-    let f = &maps.frame;
-    let side = if p.z >= f.center.z {
-        Side::Front
-    } else {
-        Side::Back
-    };
-    let i = f.to_side_image(p, side, maps.size);
-    let motion = p - prev;
-    let fallback = if motion.length_squared() > 0.0 {
-        -motion.normalize()
-    } else {
-        Vec3::Y
-    };
+    let f = maps.frame();
+    let side = Side::nearer(f, p);
+    let i = f.to_side_image(p, side, maps.size());
+    let normal = normal_or(
+        maps,
+        side,
+        floor_i32(i.x),
+        floor_i32(i.y),
+        against(p - prev, Vec3::Y),
+    );
     Contact {
         point: prev,
-        normal: normal_or(maps, side, i.x.floor() as i32, i.y.floor() as i32, fallback),
+        normal,
         side,
         t: 0.0,
         kind: ContactKind::Previous,
@@ -460,34 +528,66 @@ pub fn discrete_contact(maps: &BodyMaps, prev: Vec3, p: Vec3) -> Contact {
 /// the maps' resolution), so shorter steps are not walked. Without this, the paper's test
 /// (walk only when P is inside) lets a fast particle jump over a thin part within one step
 /// (a 20 m/s drop is 3 cm per step; a plate with ε = 1 mm is 4 mm thick).
-#[inline]
-fn may_pass_through(maps: &BodyMaps, prev: Vec3, p: Vec3) -> bool {
-    let min_len = (2.0 * maps.epsilon_m).max(maps.frame.pixel_m(maps.size));
+#[inline(always)]
+fn may_pass_through<V: MapView + ?Sized>(maps: &V, prev: Vec3, p: Vec3) -> bool {
+    let min_len = (2.0 * maps.epsilon_m()).max(maps.frame().pixel_m(maps.size()));
     prev.distance_squared(p) > min_len * min_len
+}
+
+/// The contact of a particle at `p` that is not inside, continuous mode: a step long enough to
+/// pass through a thin part that crosses into the body on both maps gets that contact (see
+/// `may_pass_through`); the segment must meet the body box.
+#[inline(always)]
+pub fn passing_contact<V: MapView + ?Sized>(maps: &V, prev: Vec3, p: Vec3) -> Option<Contact> {
+    if !may_pass_through(maps, prev, p) {
+        return None;
+    }
+    let f = maps.frame();
+    if !(in_box(maps, p) || super::segment_meets_box(prev, p, &f.aabb())) {
+        return None;
+    }
+    swept_contact(maps, prev, p, false)
+}
+
+/// The contact of a particle known to be inside at `p`, in `mode`.
+#[inline(always)]
+pub fn inside_contact<V: MapView + ?Sized>(
+    maps: &V,
+    mode: CollisionMode,
+    prev: Vec3,
+    p: Vec3,
+) -> Contact {
+    match mode {
+        CollisionMode::Continuous => continuous_contact(maps, prev, p),
+        CollisionMode::Discrete => discrete_contact(maps, prev, p),
+    }
 }
 
 /// Full detection for one particle in the given mode (continuous mode also catches a step
 /// that passes through a thin part and ends outside, see `may_pass_through`).
 #[inline]
-pub fn detect(maps: &BodyMaps, mode: CollisionMode, prev: Vec3, p: Vec3) -> Detection {
-    if !is_inside(maps, p) {
-        if mode == CollisionMode::Continuous && may_pass_through(maps, prev, p) {
-            if let Some(c) = swept_contact(maps, prev, p, false) {
-                return Detection::Inside(c);
-            }
-        }
-        return Detection::Outside;
+pub fn detect<V: MapView + ?Sized>(
+    maps: &V,
+    mode: CollisionMode,
+    prev: Vec3,
+    p: Vec3,
+) -> Detection {
+    if is_inside(maps, p) {
+        return Detection::Inside(inside_contact(maps, mode, prev, p));
     }
-    Detection::Inside(match mode {
-        CollisionMode::Continuous => continuous_contact(maps, prev, p),
-        CollisionMode::Discrete => discrete_contact(maps, prev, p),
-    })
+    if mode == CollisionMode::Continuous {
+        if let Some(c) = passing_contact(maps, prev, p) {
+            return Detection::Inside(c);
+        }
+    }
+    Detection::Outside
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::collide::maps::encode_normal;
+    use crate::collide::{BodyFrame, BodyMaps};
     use crate::mesh::Aabb;
 
     /// Box [-0.5, 0.5] × [0, 1] × [-0.5, 0.5] (φ = W = 1 m) at 100 px: one pixel is 1 cm.

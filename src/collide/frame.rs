@@ -19,6 +19,31 @@ pub enum Side {
     Back,
 }
 
+impl Side {
+    /// Both sides, front first.
+    pub const BOTH: [Side; 2] = [Side::Front, Side::Back];
+
+    /// The opposite camera.
+    #[inline(always)]
+    pub fn other(self) -> Side {
+        match self {
+            Side::Front => Side::Back,
+            Side::Back => Side::Front,
+        }
+    }
+
+    /// The side whose camera is nearer world point `p` (front for `p.z` at or in front of the
+    /// box centre): the one more likely to find `p` outside, so Eq. (4) tests it first.
+    #[inline(always)]
+    pub fn nearer(frame: &BodyFrame, p: Vec3) -> Side {
+        if p.z >= frame.center.z {
+            Side::Front
+        } else {
+            Side::Back
+        }
+    }
+}
+
 /// Camera placement derived from the (ε-offset) body's bounding box, §2.1.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BodyFrame {

@@ -1,12 +1,14 @@
 //! The baked body maps of §2.2–2.3: front/back depth and normal maps plus their camera frame.
 //!
-//! Both bakers (CPU reference in `bake`, GPU in `gpu::bake`) produce this type and the
-//! collision code reads only this type. Layout: row-major, row 0 at the **bottom** (image y up),
+//! Both bakers (CPU reference in `bake`, GPU in `gpu::bake`) produce this type; the collision
+//! kernel reads it through a map view (`view::MapView`), the packed one derived from it once
+//! ([`BodyMaps::packed`]) or these maps themselves. Layout: row-major, row 0 at the **bottom** (image y up),
 //! index `y * size + x`. Empty pixels hold depth 1 (the far plane) and a zero normal.
 //! Normals are stored octahedron-encoded in two `i16` (4 bytes a pixel, error < 0.05°), which
 //! keeps an 8192² map pair near 1 GiB and makes lookups cache-friendly.
 
 use super::frame::{BodyFrame, Side};
+use super::view::{PackedCache, PackedMaps};
 use glam::{Vec2, Vec3};
 
 /// Depth value of a pixel that the body does not cover (the far plane).
@@ -34,6 +36,8 @@ pub struct BodyMaps {
     pub front: SideMaps,
     /// Back camera maps (mirrored in x, see [`BodyFrame::to_side_image`]).
     pub back: SideMaps,
+    /// The packed view, built on first use ([`Self::packed`]).
+    packed: PackedCache,
 }
 
 impl SideMaps {
@@ -56,6 +60,7 @@ impl BodyMaps {
             epsilon_m,
             front: SideMaps::empty(size),
             back: SideMaps::empty(size),
+            packed: PackedCache::default(),
         }
     }
 
@@ -68,8 +73,9 @@ impl BodyMaps {
         }
     }
 
-    /// Mutable maps of one side.
+    /// Mutable maps of one side (drops the packed view, which no longer matches).
     pub fn side_mut(&mut self, side: Side) -> &mut SideMaps {
+        self.packed.clear();
         match side {
             Side::Front => &mut self.front,
             Side::Back => &mut self.back,
@@ -97,37 +103,6 @@ impl BodyMaps {
         self.side(side).depth[(y * s + x) as usize]
     }
 
-    /// The map's surface depth at image point `(x, y)` (pixels) read as pixel `(ix, iy)`:
-    /// [`FAR`] when that pixel is empty; otherwise bilinear between the four nearest pixel
-    /// centres when all four are covered (a continuous surface instead of a staircase of
-    /// pixels), and the pixel's own depth at silhouettes, where a neighbour is empty.
-    #[inline]
-    pub fn surface_depth_in(&self, side: Side, ix: i32, iy: i32, x: f32, y: f32) -> f32 {
-        let own = self.depth_at(side, ix, iy);
-        if own >= FAR {
-            return FAR;
-        }
-        let (u, v) = (x - 0.5, y - 0.5);
-        let (x0, y0) = (u.floor() as i32, v.floor() as i32);
-        let (fx, fy) = (u - x0 as f32, v - y0 as f32);
-        let d00 = self.depth_at(side, x0, y0);
-        let d10 = self.depth_at(side, x0 + 1, y0);
-        let d01 = self.depth_at(side, x0, y0 + 1);
-        let d11 = self.depth_at(side, x0 + 1, y0 + 1);
-        if d00 >= FAR || d10 >= FAR || d01 >= FAR || d11 >= FAR {
-            return own;
-        }
-        let a = d00 + (d10 - d00) * fx;
-        let b = d01 + (d11 - d01) * fx;
-        a + (b - a) * fy
-    }
-
-    /// [`Self::surface_depth_in`] at the pixel that contains `(x, y)`.
-    #[inline]
-    pub fn surface_depth(&self, side: Side, x: f32, y: f32) -> f32 {
-        self.surface_depth_in(side, x.floor() as i32, y.floor() as i32, x, y)
-    }
-
     /// Decoded unit normal at integer pixel `(x, y)`, or None where the map is empty.
     #[inline]
     pub fn normal_at(&self, side: Side, x: i32, y: i32) -> Option<Vec3> {
@@ -147,6 +122,14 @@ impl BodyMaps {
     pub fn coverage(&self, side: Side) -> f32 {
         let d = &self.side(side).depth;
         d.iter().filter(|&&z| z < FAR).count() as f32 / d.len().max(1) as f32
+    }
+
+    /// The packed view the collision pass reads ([`PackedMaps`]), built on the first call for
+    /// these maps (once per bake); None for maps larger than [`super::view::PACKED_MAX_SIZE`].
+    /// The maps must not be written through their public fields after this (write through
+    /// [`Self::side_mut`], which drops the view).
+    pub fn packed(&self) -> Option<&PackedMaps> {
+        self.packed.get(self)
     }
 
     /// Bytes used by the four maps.

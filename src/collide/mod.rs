@@ -1,20 +1,71 @@
 //! Image-space collision between cloth particles and the body (paper §2).
 
 pub mod detect;
-mod fast;
 pub mod frame;
 pub mod maps;
 pub mod preview;
 pub mod reference;
 pub mod response;
+pub mod view;
 
 pub use detect::{detect, is_inside, Contact, ContactKind, Detection};
 pub use frame::{BodyFrame, ImagePoint, Side};
 pub use maps::BodyMaps;
+pub use view::{MapView, PackedMaps};
 
-use crate::params::CollisionMode;
+use crate::params::{CollisionMode, SimParams};
 use glam::Vec3;
 use rayon::prelude::*;
+
+/// The contact parameters of a collision pass, from [`SimParams`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactParams {
+    /// Continuous (the paper) or discrete (Vassilev) detection.
+    pub mode: CollisionMode,
+    /// Friction coefficient `C_fric` of Eq. (5), 0..1.
+    pub friction: f32,
+    /// Restitution coefficient `C_res` of Eq. (5), 0..1.
+    pub restitution: f32,
+    /// Coulomb slide along the surface after a contact ([`response::slide`]); continuous mode
+    /// only.
+    pub slide: bool,
+}
+
+impl ContactParams {
+    /// True when contacts slide ([`Self::slide`] in continuous mode).
+    #[inline(always)]
+    pub fn slides(&self) -> bool {
+        self.slide && self.mode == CollisionMode::Continuous
+    }
+}
+
+impl From<&SimParams> for ContactParams {
+    fn from(p: &SimParams) -> ContactParams {
+        ContactParams {
+            mode: p.collision,
+            friction: p.friction,
+            restitution: p.restitution,
+            slide: p.slide,
+        }
+    }
+}
+
+/// The particles a collision pass reads and moves: `prev` holds P' (positions before the
+/// step), `pos`/`vel` the predicted state, updated in place; `in_contact[i]` is set when
+/// particle `i` collides. All five have the same length.
+#[derive(Debug)]
+pub struct ParticleView<'a> {
+    /// Positions before the step (P'), metres.
+    pub prev: &'a [Vec3],
+    /// Predicted positions (P), metres; moved to the response.
+    pub pos: &'a mut [Vec3],
+    /// Velocities, metres per second; Eq. (5) applied.
+    pub vel: &'a mut [Vec3],
+    /// Particles the pass leaves alone.
+    pub pinned: &'a [bool],
+    /// Set for every particle that collided (never cleared here).
+    pub in_contact: &'a mut [bool],
+}
 
 /// Counters of one collision pass.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -54,83 +105,81 @@ pub(crate) fn segment_meets_box(a: Vec3, b: Vec3, bx: &crate::mesh::Aabb) -> boo
     true
 }
 
-/// Runs detection and response (Eq. 4, §2.4, Eq. 5) on every free particle. With `slide`
-/// (continuous mode only) the particle keeps the tangential part of its remaining motion, see
-/// [`response::slide`].
-/// `prev` holds P' (positions before the step), `pos`/`vel` the predicted state, updated in
-/// place. `in_contact[i]` is set when particle `i` collided in this pass.
+/// Runs detection and response (Eq. 4, §2.4, Eq. 5) on every free particle of `particles`
+/// with `params`, through the packed view of `maps` ([`BodyMaps::packed`], built on the first
+/// call) or, for maps too large to pack, the plain maps: the same kernel, the same answers.
 ///
 /// Runs in parallel on the current rayon pool, in chunks of particles; every particle's answer
 /// depends only on its own state and the maps, so the result is bit-identical whatever the
-/// thread count, and bit-identical to the straightforward
-/// [`reference::collide_particles_reference`] (see [`fast`] for what differs in the code).
-#[allow(clippy::too_many_arguments)]
+/// thread count.
 pub fn collide_particles(
     maps: &BodyMaps,
-    mode: CollisionMode,
-    friction: f32,
-    restitution: f32,
-    slide: bool,
-    prev: &[Vec3],
-    pos: &mut [Vec3],
-    vel: &mut [Vec3],
-    pinned: &[bool],
-    in_contact: &mut [bool],
+    params: &ContactParams,
+    particles: ParticleView<'_>,
 ) -> CollisionStats {
+    match maps.packed() {
+        Some(packed) => collide_particles_with(packed, params, particles),
+        None => collide_particles_with(maps, params, particles),
+    }
+}
+
+/// [`collide_particles`] through a given map view (monomorphised per view).
+pub fn collide_particles_with<V: MapView>(
+    maps: &V,
+    params: &ContactParams,
+    particles: ParticleView<'_>,
+) -> CollisionStats {
+    let ParticleView {
+        prev,
+        pos,
+        vel,
+        pinned,
+        in_contact,
+    } = particles;
     let n = pos.len();
     assert!(
         prev.len() == n && vel.len() == n && pinned.len() == n && in_contact.len() == n,
         "collide_particles: prev/pos/vel/pinned/in_contact lengths differ"
     );
-    let look = fast::Lookup::new(maps);
+    let continuous = params.mode == CollisionMode::Continuous;
     let chunk = |start: usize, pos: &mut [Vec3], vel: &mut [Vec3], contact: &mut [bool]| {
         let mut stats = CollisionStats::default();
         let prev = &prev[start..start + pos.len()];
         let pinned = &pinned[start..start + pos.len()];
-        // pass 1: Eq. (4), in two sweeps over the chunk: the near side for every free particle
-        // in the box (independent reads that overlap), then the far side for those still in
+        let frame = maps.frame();
+        // pass 1: Eq. (4), in two sweeps over the chunk: the nearer side for every free
+        // particle in the box (independent reads that overlap), then the other side for those
+        // still in (`near && far` is `detect::is_inside`)
         let mut inside = [false; CHUNK];
         for (i, flag) in inside.iter_mut().enumerate().take(pos.len()) {
-            *flag = !pinned[i] && look.in_box(pos[i]) && look.inside_near_side(pos[i]);
+            let p = pos[i];
+            *flag = !pinned[i]
+                && detect::in_box(maps, p)
+                && detect::inside_on(maps, Side::nearer(frame, p), p);
         }
         for (i, flag) in inside.iter_mut().enumerate().take(pos.len()) {
             if *flag {
-                *flag = look.inside_far_side(pos[i]);
+                let p = pos[i];
+                *flag = detect::inside_on(maps, Side::nearer(frame, p).other(), p);
             }
         }
         // pass 2: contact and response for the particles found inside; in continuous mode a
         // long step that ends outside may have passed through a thin part (a 20 m/s drop
         // through a plate only millimetres thick), see `detect::detect`
         for i in 0..pos.len() {
-            if !inside[i] {
-                if mode == CollisionMode::Continuous && !pinned[i] {
-                    if let Some(degenerate) = look.collide_passing(
-                        friction,
-                        restitution,
-                        slide,
-                        prev[i],
-                        &mut pos[i],
-                        &mut vel[i],
-                    ) {
-                        contact[i] = true;
-                        stats.contacts += 1;
-                        stats.degenerate += degenerate as usize;
-                    }
-                }
-                continue;
+            let contact_found = if inside[i] {
+                Some(detect::inside_contact(maps, params.mode, prev[i], pos[i]))
+            } else if continuous && !pinned[i] {
+                detect::passing_contact(maps, prev[i], pos[i])
+            } else {
+                None
+            };
+            if let Some(c) = contact_found {
+                response::respond_contact(maps, &c, params, prev[i], &mut pos[i], &mut vel[i]);
+                contact[i] = true;
+                stats.contacts += 1;
+                stats.degenerate += (c.kind == ContactKind::NearestZ) as usize;
             }
-            let degenerate = look.collide_inside(
-                mode,
-                friction,
-                restitution,
-                slide,
-                prev[i],
-                &mut pos[i],
-                &mut vel[i],
-            );
-            contact[i] = true;
-            stats.contacts += 1;
-            stats.degenerate += degenerate as usize;
         }
         stats
     };

@@ -1,8 +1,26 @@
 //! Collision response, Eq. (5): the particle goes to the contact point; the tangential velocity
 //! is scaled by (1 - C_fric) and the normal velocity reflected by C_res.
 
-use super::{detect::is_inside, BodyMaps};
+use super::detect::{bisect_out, is_inside, Contact, ContactKind};
+use super::view::MapView;
 use glam::Vec3;
+
+/// The normal Eq. (5) uses for contact `c` of a particle that moved by `motion` (P − P'): a
+/// swept or previous-position contact means the particle moved into the body, so a map normal
+/// that says it moved out (Vassilev's front/back choice on a body whose box centre is not its
+/// middle, or a silhouette pixel) is replaced by the reverse motion; otherwise Eq. (5) would
+/// keep the inward velocity step after step while the position is held.
+#[inline]
+pub fn contact_normal(c: &Contact, motion: Vec3) -> Vec3 {
+    if c.kind != ContactKind::NearestZ
+        && motion.dot(c.normal) >= 0.0
+        && motion.length_squared() > 0.0
+    {
+        -motion.normalize()
+    } else {
+        c.normal
+    }
+}
 
 /// Position response with sliding and Coulomb stick, for the continuous mode. From the contact
 /// `c` (on the ε surface), the remaining motion `p - c` splits into a normal part `r_n` (into the
@@ -16,7 +34,13 @@ use glam::Vec3;
 /// can never slide (seams stay open, drapes hang on every stair). If the slid point tests
 /// inside, it is moved out along `n` by up to three pixels; if that fails it stays at `c`.
 #[inline]
-pub fn slide(maps: &BodyMaps, c: Vec3, p: Vec3, n: Vec3, friction: f32) -> (Vec3, bool) {
+pub fn slide<V: MapView + ?Sized>(
+    maps: &V,
+    c: Vec3,
+    p: Vec3,
+    n: Vec3,
+    friction: f32,
+) -> (Vec3, bool) {
     let rem = p - c;
     let rn = rem.dot(n);
     let tangential = rem - rn * n;
@@ -26,7 +50,7 @@ pub fn slide(maps: &BodyMaps, c: Vec3, p: Vec3, n: Vec3, friction: f32) -> (Vec3
         return (c, true);
     }
     let q = c + tangential * (1.0 - cone / t_len);
-    let px = maps.frame.pixel_m(maps.size);
+    let px = maps.frame().pixel_m(maps.size());
     if crosses_body(maps, c, q, n, px) {
         return (c, true);
     }
@@ -35,19 +59,10 @@ pub fn slide(maps: &BodyMaps, c: Vec3, p: Vec3, n: Vec3, friction: f32) -> (Vec3
     }
     // inside a stair: the smallest push along n that gets out, by bisection over 3 pixels
     let far = q + 3.0 * px * n;
-    if is_inside(maps, far) {
-        return (c, true);
+    match bisect_out(maps, q, far, 6) {
+        Some(hi) => (q.lerp(far, hi), false),
+        None => (c, true),
     }
-    let (mut lo, mut hi) = (0.0f32, 1.0f32);
-    for _ in 0..6 {
-        let mid = 0.5 * (lo + hi);
-        if is_inside(maps, q.lerp(far, mid)) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    (q.lerp(far, hi), false)
 }
 
 /// True when the slide `c → q` passes through the body: a point more than two pixels along it
@@ -57,7 +72,7 @@ pub fn slide(maps: &BodyMaps, c: Vec3, p: Vec3, n: Vec3, friction: f32) -> (Vec3
 /// point straight through the part: without this check a 20 m/s drop slid through a 2 mm plate.
 /// Samples every pixel; a resting contact's slide is sub-pixel and costs nothing.
 #[inline]
-fn crosses_body(maps: &BodyMaps, c: Vec3, q: Vec3, n: Vec3, px: f32) -> bool {
+fn crosses_body<V: MapView + ?Sized>(maps: &V, c: Vec3, q: Vec3, n: Vec3, px: f32) -> bool {
     let len = c.distance(q);
     if len <= 2.0 * px || px <= 0.0 {
         return false;
@@ -71,6 +86,34 @@ fn crosses_body(maps: &BodyMaps, c: Vec3, q: Vec3, n: Vec3, px: f32) -> bool {
         let m = c.lerp(q, t);
         is_inside(maps, m) && is_inside(maps, m + 2.0 * px * n)
     })
+}
+
+/// The response of one particle to contact `c` after moving `prev → *pos`: Eq. (5) on the
+/// velocity with [`contact_normal`], the position to the contact point, or (with `slide`, the
+/// continuous mode's Coulomb slide) along the surface by [`slide`].
+#[inline(always)]
+pub fn respond_contact<V: MapView + ?Sized>(
+    maps: &V,
+    c: &Contact,
+    params: &super::ContactParams,
+    prev: Vec3,
+    pos: &mut Vec3,
+    vel: &mut Vec3,
+) {
+    let normal = contact_normal(c, *pos - prev);
+    let (friction, restitution) = (params.friction, params.restitution);
+    if params.slides() {
+        let (q, stuck) = slide(maps, c.point, *pos, normal, friction);
+        *pos = q;
+        *vel = if stuck {
+            stick(*vel, normal, restitution)
+        } else {
+            respond(*vel, normal, friction, restitution)
+        };
+    } else {
+        *pos = c.point;
+        *vel = respond(*vel, normal, friction, restitution);
+    }
 }
 
 /// Velocity of a particle that sticks (static friction): no tangential motion, the normal part

@@ -1,0 +1,363 @@
+//! The map views the collision kernel is generic over: [`MapView`] (what the kernel reads of a
+//! pair of body maps), implemented by the plain [`BodyMaps`] and by the packed [`PackedMaps`]
+//! (issue 18's record: each pixel's 2×2 bilinear cell and its normal in one 32-byte line, built
+//! once per bake). The surface rule (bilinear between covered pixel centres, the pixel's own
+//! depth at silhouettes) and the one-sided inside test of Eq. (4) are written here once, as
+//! provided methods over a view's raw reads, so every view answers bit for bit the same.
+//!
+//! A future layered view (k depth layers per camera, inside = an odd number of layers in front
+//! of the point) implements [`MapView::inside_side`] by parity and serves the walk its first
+//! layer through [`MapView::cell`]; the kernel asks nothing else of a view.
+
+use super::frame::{BodyFrame, Side};
+use super::maps::{BodyMaps, FAR};
+use glam::Vec3;
+
+/// `x.floor() as i32`, exactly (saturating, NaN → 0), without a libm call (the default x86-64
+/// target has no SSE4.1 `roundss`, so `f32::floor` is a call).
+#[inline(always)]
+pub fn floor_i32(x: f32) -> i32 {
+    let t = x as i32;
+    if (t as f32) > x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
+/// The 2×2 cell of depths whose lower-left pixel is `(x0, y0)`: `[d00, d10, d01, d11]` for the
+/// pixels `(x0, y0)`, `(x0 + 1, y0)`, `(x0, y0 + 1)`, `(x0 + 1, y0 + 1)`; [`FAR`] for a pixel
+/// outside the map or empty.
+pub type Cell = [f32; 4];
+
+/// What the collision kernel reads of a pair of body maps. Required methods are raw reads;
+/// the provided ones are the surface and inside rules, written once for every view.
+pub trait MapView: Sync {
+    /// Camera placement and Eq. (3) transforms.
+    fn frame(&self) -> &BodyFrame;
+    /// Map side, pixels.
+    fn size(&self) -> u32;
+    /// Offset ε the body was baked with, metres.
+    fn epsilon_m(&self) -> f32;
+    /// Normalised depth of pixel `(x, y)`: [`FAR`] where empty or outside the map.
+    fn depth_at(&self, side: Side, x: i32, y: i32) -> f32;
+    /// The bilinear cell with lower-left pixel `(x0, y0)`, see [`Cell`].
+    fn cell(&self, side: Side, x0: i32, y0: i32) -> Cell;
+    /// Unit world normal of pixel `(x, y)`, None where the map is empty or outside it.
+    fn normal_at(&self, side: Side, x: i32, y: i32) -> Option<Vec3>;
+
+    /// The surface depth at image point `(x, y)` (pixels) read as pixel `(ix, iy)`: [`FAR`]
+    /// when that pixel is empty; otherwise bilinear between the four nearest pixel centres when
+    /// all four are covered (a continuous surface, not a staircase of pixels), and the pixel's
+    /// own depth at silhouettes, where a neighbour is empty. One cell read in the common case
+    /// (pixel `(ix, iy)` a corner of the cell around `(x, y)`), then selects, not branches.
+    #[inline(always)]
+    fn surface_depth_in(&self, side: Side, ix: i32, iy: i32, x: f32, y: f32) -> f32 {
+        let (u, v) = (x - 0.5, y - 0.5);
+        let (x0, y0) = (floor_i32(u), floor_i32(v));
+        let (fx, fy) = (u - x0 as f32, v - y0 as f32);
+        let [d00, d10, d01, d11] = self.cell(side, x0, y0);
+        let (ox, oy) = (ix.wrapping_sub(x0) as u32, iy.wrapping_sub(y0) as u32);
+        let own = if ox <= 1 && oy <= 1 {
+            let row = if oy == 0 { (d00, d10) } else { (d01, d11) };
+            if ox == 0 {
+                row.0
+            } else {
+                row.1
+            }
+        } else {
+            self.depth_at(side, ix, iy)
+        };
+        let a = d00 + (d10 - d00) * fx;
+        let b = d01 + (d11 - d01) * fx;
+        let bilinear = a + (b - a) * fy;
+        let hole = (d00 >= FAR) | (d10 >= FAR) | (d01 >= FAR) | (d11 >= FAR);
+        let lit = if hole { own } else { bilinear };
+        if own >= FAR {
+            FAR
+        } else {
+            lit
+        }
+    }
+
+    /// [`Self::surface_depth_in`] at the pixel that contains `(x, y)`.
+    #[inline(always)]
+    fn surface_depth(&self, side: Side, x: f32, y: f32) -> f32 {
+        self.surface_depth_in(side, floor_i32(x), floor_i32(y), x, y)
+    }
+
+    /// Eq. (4) on one side, for point `i` already in that side's image space: the pixel is
+    /// covered and the point is at or behind the surface (`z >= d`).
+    #[inline(always)]
+    fn inside_side(&self, side: Side, i: Vec3) -> bool {
+        let d = self.surface_depth(side, i.x, i.y);
+        d < FAR && i.z >= d
+    }
+}
+
+impl MapView for BodyMaps {
+    #[inline(always)]
+    fn frame(&self) -> &BodyFrame {
+        &self.frame
+    }
+    #[inline(always)]
+    fn size(&self) -> u32 {
+        self.size
+    }
+    #[inline(always)]
+    fn epsilon_m(&self) -> f32 {
+        self.epsilon_m
+    }
+    #[inline(always)]
+    fn depth_at(&self, side: Side, x: i32, y: i32) -> f32 {
+        BodyMaps::depth_at(self, side, x, y)
+    }
+    /// Two row reads when the cell lies inside the map, four bounds-checked reads at its border.
+    #[inline(always)]
+    fn cell(&self, side: Side, x0: i32, y0: i32) -> Cell {
+        let s = self.size as i32;
+        if x0 >= 0 && y0 >= 0 && x0 < s - 1 && y0 < s - 1 {
+            let d = &self.side(side).depth;
+            let i = (y0 * s + x0) as usize;
+            let (r0, r1) = (&d[i..i + 2], &d[i + s as usize..i + s as usize + 2]);
+            [r0[0], r0[1], r1[0], r1[1]]
+        } else {
+            self.cell_at_border(side, x0, y0)
+        }
+    }
+    #[inline(always)]
+    fn normal_at(&self, side: Side, x: i32, y: i32) -> Option<Vec3> {
+        BodyMaps::normal_at(self, side, x, y)
+    }
+}
+
+impl BodyMaps {
+    /// [`MapView::cell`] by four bounds-checked reads (cells at the map's border).
+    #[inline(never)]
+    fn cell_at_border(&self, side: Side, x0: i32, y0: i32) -> Cell {
+        [
+            self.depth_at(side, x0, y0),
+            self.depth_at(side, x0 + 1, y0),
+            self.depth_at(side, x0, y0 + 1),
+            self.depth_at(side, x0 + 1, y0 + 1),
+        ]
+    }
+}
+
+/// One pixel of a [`PackedMaps`] side: the bilinear cell whose lower-left pixel it is, and its
+/// own decoded normal, in one 32-byte line (aligned, so it never straddles two cache lines).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(32))]
+pub struct CellRecord {
+    /// `[d00, d10, d01, d11]`, see [`Cell`]; `d00` is this pixel's own depth.
+    pub depth: Cell,
+    /// This pixel's unit world normal (decoded once at build time); zero where it has none.
+    pub normal: [f32; 3],
+    /// 1 when the pixel has a normal ([`BodyMaps::normal_at`] is Some), else 0.
+    pub has_normal: u32,
+}
+
+/// Largest map side that gets a packed view: `(size + 1)² · 32 B` per side is 8x the depth map
+/// (268 MiB for both sides at 2048²); larger maps are read through the plain [`BodyMaps`] view
+/// (same kernel, same answers).
+pub const PACKED_MAX_SIZE: u32 = 2048;
+
+/// The packed view of a [`BodyMaps`]: per side, one [`CellRecord`] per pixel `(x0, y0)` for
+/// `x0, y0 ∈ [-1, size - 1]` (a row and a column of empty pixels below and left of the map, so
+/// every point of the map window finds its cell without a bounds branch). One particle's inside
+/// test on a side is one cache line; its contact normal is in the same array.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PackedMaps {
+    frame: BodyFrame,
+    size: u32,
+    epsilon_m: f32,
+    /// `size + 1`, the records per row.
+    stride: usize,
+    /// Front and back records, row-major from `(-1, -1)`.
+    records: [Vec<CellRecord>; 2],
+}
+
+impl PackedMaps {
+    /// Builds the packed view of `maps` (both sides, in parallel rows).
+    pub fn new(maps: &BodyMaps) -> PackedMaps {
+        use rayon::prelude::*;
+        let stride = maps.size as usize + 1;
+        let side = |side: Side| -> Vec<CellRecord> {
+            let mut out = vec![
+                CellRecord {
+                    depth: [FAR; 4],
+                    normal: [0.0; 3],
+                    has_normal: 0,
+                };
+                stride * stride
+            ];
+            out.par_chunks_mut(stride).enumerate().for_each(|(row, r)| {
+                let y0 = row as i32 - 1;
+                for (col, rec) in r.iter_mut().enumerate() {
+                    let x0 = col as i32 - 1;
+                    let n = maps.normal_at(side, x0, y0);
+                    *rec = CellRecord {
+                        depth: [
+                            maps.depth_at(side, x0, y0),
+                            maps.depth_at(side, x0 + 1, y0),
+                            maps.depth_at(side, x0, y0 + 1),
+                            maps.depth_at(side, x0 + 1, y0 + 1),
+                        ],
+                        normal: n.unwrap_or(Vec3::ZERO).to_array(),
+                        has_normal: n.is_some() as u32,
+                    };
+                }
+            });
+            out
+        };
+        PackedMaps {
+            frame: maps.frame,
+            size: maps.size,
+            epsilon_m: maps.epsilon_m,
+            stride,
+            records: [side(Side::Front), side(Side::Back)],
+        }
+    }
+
+    /// Bytes held by the records of both sides.
+    pub fn bytes(&self) -> usize {
+        2 * self.records[0].len() * std::mem::size_of::<CellRecord>()
+    }
+
+    /// The record of pixel `(x0, y0)`, None outside `[-1, size - 1]²`.
+    #[inline(always)]
+    fn record(&self, side: Side, x0: i32, y0: i32) -> Option<&CellRecord> {
+        let (cx, cy) = (
+            x0.wrapping_add(1) as u32 as usize,
+            y0.wrapping_add(1) as u32 as usize,
+        );
+        if cx < self.stride && cy < self.stride {
+            Some(&self.records[side as usize][cy * self.stride + cx])
+        } else {
+            None
+        }
+    }
+}
+
+impl MapView for PackedMaps {
+    #[inline(always)]
+    fn frame(&self) -> &BodyFrame {
+        &self.frame
+    }
+    #[inline(always)]
+    fn size(&self) -> u32 {
+        self.size
+    }
+    #[inline(always)]
+    fn epsilon_m(&self) -> f32 {
+        self.epsilon_m
+    }
+    #[inline(always)]
+    fn depth_at(&self, side: Side, x: i32, y: i32) -> f32 {
+        self.record(side, x, y).map_or(FAR, |r| r.depth[0])
+    }
+    #[inline(always)]
+    fn cell(&self, side: Side, x0: i32, y0: i32) -> Cell {
+        self.record(side, x0, y0).map_or([FAR; 4], |r| r.depth)
+    }
+    #[inline(always)]
+    fn normal_at(&self, side: Side, x: i32, y: i32) -> Option<Vec3> {
+        self.record(side, x, y)
+            .filter(|r| r.has_normal != 0)
+            .map(|r| Vec3::from_array(r.normal))
+    }
+}
+
+/// The packed view cached on a [`BodyMaps`]: built on first use (once per bake), dropped by
+/// [`BodyMaps::side_mut`]; a clone starts without one (it may be edited), and two maps compare
+/// equal whatever their caches hold.
+#[derive(Default)]
+pub struct PackedCache(std::sync::OnceLock<Option<PackedMaps>>);
+
+impl PackedCache {
+    /// The packed view of `maps`, built now if it was not (None above [`PACKED_MAX_SIZE`]).
+    pub(crate) fn get(&self, maps: &BodyMaps) -> Option<&PackedMaps> {
+        self.0
+            .get_or_init(|| (maps.size <= PACKED_MAX_SIZE).then(|| PackedMaps::new(maps)))
+            .as_ref()
+    }
+
+    /// Drops the cached view (the maps are about to change).
+    pub(crate) fn clear(&mut self) {
+        self.0 = std::sync::OnceLock::new();
+    }
+}
+
+impl Clone for PackedCache {
+    fn clone(&self) -> PackedCache {
+        PackedCache::default()
+    }
+}
+
+impl PartialEq for PackedCache {
+    fn eq(&self, _: &PackedCache) -> bool {
+        true
+    }
+}
+
+impl std::fmt::Debug for PackedCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let state = match self.0.get() {
+            None => "not built",
+            Some(None) => "too large to pack",
+            Some(Some(_)) => "built",
+        };
+        write!(f, "PackedCache({state})")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn integer_floor_matches_libm_floor() {
+        let mut xs = vec![
+            0.0f32,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            1.5,
+            -1.5,
+            8_388_607.5,
+            -8_388_607.5,
+            8_388_608.0,
+            -8_388_609.0,
+            2.1e9,
+            -2.1e9,
+            3e9,
+            -3e9,
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            1e-30,
+            -1e-30,
+        ];
+        let mut s = 0x1234_5678u32;
+        for _ in 0..100_000 {
+            s ^= s << 13;
+            s ^= s >> 17;
+            s ^= s << 5;
+            xs.push(f32::from_bits(s));
+            xs.push((s as f32 / u32::MAX as f32 - 0.5) * 4096.0);
+        }
+        for x in xs {
+            assert_eq!(floor_i32(x), x.floor() as i32, "{x}");
+        }
+    }
+
+    #[test]
+    fn a_record_is_one_aligned_32_byte_line() {
+        assert_eq!(std::mem::size_of::<CellRecord>(), 32);
+        assert_eq!(std::mem::align_of::<CellRecord>(), 32);
+    }
+}
