@@ -266,12 +266,9 @@ fn against(motion: Vec3, otherwise: Vec3) -> Vec3 {
     }
 }
 
-/// Searches `p → p + dir · reach_m` (world metres, `p` inside) by bisection for the least move
-/// that tests outside by Eq. (4): `rounds` halvings from `p` (0) to the far end (1), two
-/// rounds per step, with the inside tests of a round pair issued together (the midpoint and
-/// both candidates for the next one, the same points a plain bisection would visit, so the
-/// same answer; the three reads overlap instead of waiting on each other). Returns the
-/// outside end, as a fraction of the reach, or None when the far end is inside too.
+/// Searches `p → far` (world metres, `p` inside) by bisection for the least move that tests
+/// outside by Eq. (4): `rounds` halvings from `p` (0) to `far` (1). Returns the outside end,
+/// as a fraction of the way, or None when `far` is inside too.
 #[inline]
 pub(super) fn bisect_out<V: MapView + ?Sized>(
     maps: &V,
@@ -283,36 +280,11 @@ pub(super) fn bisect_out<V: MapView + ?Sized>(
         return None;
     }
     let (mut lo, mut hi) = (0.0f32, 1.0f32);
-    let mut left = rounds;
-    while left >= 2 {
+    for _ in 0..rounds {
         let mid = 0.5 * (lo + hi);
-        let (ml, mh) = (0.5 * (lo + mid), 0.5 * (mid + hi));
-        let (im, il, ih) = (
-            is_inside(maps, p.lerp(far, mid)),
-            is_inside(maps, p.lerp(far, ml)),
-            is_inside(maps, p.lerp(far, mh)),
-        );
-        if im {
+        if is_inside(maps, p.lerp(far, mid)) {
             lo = mid;
-            if ih {
-                lo = mh;
-            } else {
-                hi = mh;
-            }
         } else {
-            hi = mid;
-            if il {
-                lo = ml;
-            } else {
-                hi = ml;
-            }
-        }
-        left -= 2;
-    }
-    if left == 1 {
-        // the last round: only its outside end is returned
-        let mid = 0.5 * (lo + hi);
-        if !is_inside(maps, p.lerp(far, mid)) {
             hi = mid;
         }
     }

@@ -147,21 +147,51 @@ pub fn collide_particles_with<V: MapView>(
         let prev = &prev[start..start + pos.len()];
         let pinned = &pinned[start..start + pos.len()];
         let frame = maps.frame();
-        // pass 1: Eq. (4), in two sweeps over the chunk: the nearer side for every free
-        // particle in the box (independent reads that overlap), then the other side for those
-        // still in (`near && far` is `detect::is_inside`)
+        let size = maps.size();
+        let m = pos.len();
+        // pass 1: Eq. (4) for the whole chunk in stages, so that the map reads of many
+        // particles are in flight at once instead of one after the other: (a) the image point
+        // and cell of the nearer side (arithmetic only), (b) the cell reads, (c) the one-sided
+        // tests; then the other side for the particles still in (`near && far` is
+        // `detect::is_inside`)
+        let mut side = [Side::Front; CHUNK];
+        let mut img = [Vec3::ZERO; CHUNK];
+        let mut at = [view::CellAt::of(0.0, 0.0); CHUNK];
+        let mut cell = [[maps::FAR; 4]; CHUNK];
         let mut inside = [false; CHUNK];
-        for (i, flag) in inside.iter_mut().enumerate().take(pos.len()) {
+        for i in 0..m {
             let p = pos[i];
-            *flag = !pinned[i]
-                && detect::in_box(maps, p)
-                && detect::inside_on(maps, Side::nearer(frame, p), p);
+            side[i] = Side::nearer(frame, p);
+            inside[i] = !pinned[i] && detect::in_box(maps, p);
+            img[i] = frame.to_side_image(p, side[i], size);
+            at[i] = view::CellAt::of(img[i].x, img[i].y);
         }
-        for (i, flag) in inside.iter_mut().enumerate().take(pos.len()) {
-            if *flag {
-                let p = pos[i];
-                *flag = detect::inside_on(maps, Side::nearer(frame, p).other(), p);
-            }
+        for i in 0..m {
+            cell[i] = maps.cell(side[i], at[i].x0, at[i].y0);
+        }
+        // the particles still in after the nearer side, in order
+        let mut still = [0u16; CHUNK];
+        let mut left = 0;
+        for i in 0..m {
+            let yes = inside[i]
+                && view::inside_in_cell(cell[i], &at[i], img[i], |x, y| {
+                    maps.depth_at(side[i], x, y)
+                });
+            inside[i] = yes;
+            still[left] = i as u16;
+            left += yes as usize;
+        }
+        for &i in &still[..left] {
+            let i = i as usize;
+            side[i] = side[i].other();
+            img[i] = frame.to_side_image(pos[i], side[i], size);
+            at[i] = view::CellAt::of(img[i].x, img[i].y);
+            cell[i] = maps.cell(side[i], at[i].x0, at[i].y0);
+        }
+        for &i in &still[..left] {
+            let i = i as usize;
+            inside[i] =
+                view::inside_in_cell(cell[i], &at[i], img[i], |x, y| maps.depth_at(side[i], x, y));
         }
         // pass 2: contact and response for the particles found inside; in continuous mode a
         // long step that ends outside may have passed through a thin part (a 20 m/s drop

@@ -30,6 +30,77 @@ pub fn floor_i32(x: f32) -> i32 {
 /// outside the map or empty.
 pub type Cell = [f32; 4];
 
+/// Where image point `(x, y)` (pixels) sits among the pixel centres: the cell with lower-left
+/// pixel `(x0, y0)` and the point's fractions `(fx, fy)` across it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CellAt {
+    /// Lower-left pixel of the cell.
+    pub x0: i32,
+    /// Lower-left pixel of the cell.
+    pub y0: i32,
+    /// Fraction across the cell in x, 0..1.
+    pub fx: f32,
+    /// Fraction across the cell in y, 0..1.
+    pub fy: f32,
+}
+
+impl CellAt {
+    /// The cell around image point `(x, y)`.
+    #[inline(always)]
+    pub fn of(x: f32, y: f32) -> CellAt {
+        let (u, v) = (x - 0.5, y - 0.5);
+        let (x0, y0) = (floor_i32(u), floor_i32(v));
+        CellAt {
+            x0,
+            y0,
+            fx: u - x0 as f32,
+            fy: v - y0 as f32,
+        }
+    }
+}
+
+/// The surface rule: the depth a map's surface has at the point `at` locates, read as pixel
+/// `(ix, iy)`, from the cell `c` around the point. [`FAR`] when that pixel is empty; otherwise
+/// bilinear between the four pixel centres when all four are covered (a continuous surface,
+/// not a staircase of pixels), and the pixel's own depth at silhouettes, where a neighbour is
+/// empty. `own` reads pixel `(ix, iy)` when it is not a corner of the cell (a walk's border
+/// point); selects, not branches, otherwise, so the CPU can run ahead to the next read.
+#[inline(always)]
+pub fn surface_in_cell(c: Cell, at: &CellAt, ix: i32, iy: i32, own: impl FnOnce() -> f32) -> f32 {
+    let [d00, d10, d01, d11] = c;
+    let (ox, oy) = (ix.wrapping_sub(at.x0) as u32, iy.wrapping_sub(at.y0) as u32);
+    let own = if ox <= 1 && oy <= 1 {
+        let row = if oy == 0 { (d00, d10) } else { (d01, d11) };
+        if ox == 0 {
+            row.0
+        } else {
+            row.1
+        }
+    } else {
+        own()
+    };
+    let a = d00 + (d10 - d00) * at.fx;
+    let b = d01 + (d11 - d01) * at.fx;
+    let bilinear = a + (b - a) * at.fy;
+    let hole = (d00 >= FAR) | (d10 >= FAR) | (d01 >= FAR) | (d11 >= FAR);
+    let lit = if hole { own } else { bilinear };
+    if own >= FAR {
+        FAR
+    } else {
+        lit
+    }
+}
+
+/// Eq. (4) on one side for image point `i` whose cell `c` has been read (see [`CellAt`]):
+/// the point's pixel is covered and the point is at or behind the surface (`z >= d`). `own`
+/// reads a pixel as in [`surface_in_cell`].
+#[inline(always)]
+pub fn inside_in_cell(c: Cell, at: &CellAt, i: Vec3, own: impl FnOnce(i32, i32) -> f32) -> bool {
+    let (ix, iy) = (floor_i32(i.x), floor_i32(i.y));
+    let d = surface_in_cell(c, at, ix, iy, || own(ix, iy));
+    d < FAR && i.z >= d
+}
+
 /// What the collision kernel reads of a pair of body maps. Required methods are raw reads;
 /// the provided ones are the surface and inside rules, written once for every view.
 pub trait MapView: Sync {
@@ -46,38 +117,15 @@ pub trait MapView: Sync {
     /// Unit world normal of pixel `(x, y)`, None where the map is empty or outside it.
     fn normal_at(&self, side: Side, x: i32, y: i32) -> Option<Vec3>;
 
-    /// The surface depth at image point `(x, y)` (pixels) read as pixel `(ix, iy)`: [`FAR`]
-    /// when that pixel is empty; otherwise bilinear between the four nearest pixel centres when
-    /// all four are covered (a continuous surface, not a staircase of pixels), and the pixel's
-    /// own depth at silhouettes, where a neighbour is empty. One cell read in the common case
-    /// (pixel `(ix, iy)` a corner of the cell around `(x, y)`), then selects, not branches.
+    /// The surface depth at image point `(x, y)` (pixels) read as pixel `(ix, iy)`, see
+    /// [`surface_in_cell`]: one cell read in the common case (pixel `(ix, iy)` a corner of the
+    /// cell around `(x, y)`).
     #[inline(always)]
     fn surface_depth_in(&self, side: Side, ix: i32, iy: i32, x: f32, y: f32) -> f32 {
-        let (u, v) = (x - 0.5, y - 0.5);
-        let (x0, y0) = (floor_i32(u), floor_i32(v));
-        let (fx, fy) = (u - x0 as f32, v - y0 as f32);
-        let [d00, d10, d01, d11] = self.cell(side, x0, y0);
-        let (ox, oy) = (ix.wrapping_sub(x0) as u32, iy.wrapping_sub(y0) as u32);
-        let own = if ox <= 1 && oy <= 1 {
-            let row = if oy == 0 { (d00, d10) } else { (d01, d11) };
-            if ox == 0 {
-                row.0
-            } else {
-                row.1
-            }
-        } else {
+        let at = CellAt::of(x, y);
+        surface_in_cell(self.cell(side, at.x0, at.y0), &at, ix, iy, || {
             self.depth_at(side, ix, iy)
-        };
-        let a = d00 + (d10 - d00) * fx;
-        let b = d01 + (d11 - d01) * fx;
-        let bilinear = a + (b - a) * fy;
-        let hole = (d00 >= FAR) | (d10 >= FAR) | (d01 >= FAR) | (d11 >= FAR);
-        let lit = if hole { own } else { bilinear };
-        if own >= FAR {
-            FAR
-        } else {
-            lit
-        }
+        })
     }
 
     /// [`Self::surface_depth_in`] at the pixel that contains `(x, y)`.
@@ -90,8 +138,10 @@ pub trait MapView: Sync {
     /// covered and the point is at or behind the surface (`z >= d`).
     #[inline(always)]
     fn inside_side(&self, side: Side, i: Vec3) -> bool {
-        let d = self.surface_depth(side, i.x, i.y);
-        d < FAR && i.z >= d
+        let at = CellAt::of(i.x, i.y);
+        inside_in_cell(self.cell(side, at.x0, at.y0), &at, i, |x, y| {
+            self.depth_at(side, x, y)
+        })
     }
 }
 
