@@ -206,7 +206,7 @@ fn inside_test_agrees_with_the_reference_on_recorded_steps() {
                     "{}: {p} (kernel vs reference)",
                     case.name
                 );
-                assert_eq!(is_inside(case.maps.packed().unwrap(), p), want);
+                assert_eq!(is_inside(case.maps.packed().expect("packed"), p), want);
             }
         }
         eprintln!(
