@@ -13,8 +13,8 @@ use tryon::bench::queries::{drape, BenchScene, DrapeCollider, Snapshot};
 use tryon::bench::Collider;
 use tryon::body::shapes::uv_sphere;
 use tryon::collide::{
-    collide_particles, collide_particles_with, detect, is_inside, reference, BodyMaps,
-    CollisionStats, ContactKind, ContactParams, Detection, MapView, ParticleView,
+    collide_particles, collide_particles_with, detect, detect::BACKOFF_M, is_inside, reference,
+    BodyMaps, CollisionStats, ContactKind, ContactParams, Detection, MapView, ParticleView,
 };
 use tryon::mesh::exact::ExactBody;
 use tryon::mesh::import::{load_mesh, Units};
@@ -214,14 +214,16 @@ fn inside_test_agrees_with_the_reference_on_recorded_steps() {
             case.name
         );
         assert!(inside > 1000, "{}: only {inside} inside", case.name);
-        assert!(near * 100 < checked, "{}: {near} near a surface", case.name);
+        // resting particles sit within microns of the surface; most points are still clear
+        assert!(near * 20 < checked, "{}: {near} near a surface", case.name);
     }
 }
 
 /// Particles that start outside and end inside (by the reference): the kernel's swept contact
 /// is where dense sampling of P'→P (512 samples, Eq. 4 at each) first finds the particle
-/// inside, within the sampling step and the walk's probe (1e-3 of the segment); and its contact
-/// point is outside.
+/// inside: between the last outside sample and the first inside one, backed off by
+/// `BACKOFF_M`, within the walk's probe (1e-3 of the segment); and its contact point is
+/// outside.
 #[test]
 fn swept_contacts_are_where_dense_sampling_first_enters() {
     const SAMPLES: usize = 512;
@@ -254,8 +256,14 @@ fn swept_contacts_are_where_dense_sampling_first_enters() {
                     continue;
                 }
                 swept += 1;
-                let tol = 1.0 / SAMPLES as f32 + 2e-3;
-                if (c.t - t_ref).abs() > tol {
+                // in metres along the segment: the kernel's point is backed off from the
+                // crossing by BACKOFF_M, which lies between the last outside sample and the
+                // first inside one (give or take the walk's probe, 1e-3 of the segment)
+                let len = (p - prev).length();
+                let slack = 1e-3 * len + 1e-6;
+                let at = c.t * len;
+                let (lo, hi) = ((t_ref - 1.0 / SAMPLES as f32) * len, t_ref * len);
+                if at > hi + slack || at < lo - 2.0 * BACKOFF_M - slack {
                     off += 1;
                 }
                 assert!(
@@ -281,8 +289,7 @@ fn swept_contacts_are_where_dense_sampling_first_enters() {
 
 /// After one pass of `collide_particles` on every recorded step (both modes, slide on and off)
 /// no particle is inside by the reference's Eq. (4), and by the exact judge on the ε-offset
-/// mesh hardly any is deeper than one map pixel (the maps see the surface to a pixel; a hidden
-/// concavity seen by neither camera is the method's blind spot).
+/// mesh none is deeper than one map pixel (the maps see the surface to a pixel).
 #[test]
 fn no_particle_ends_inside_by_the_reference_or_the_exact_judge() {
     for case in [sphere(), mannequin()] {
@@ -331,8 +338,8 @@ fn no_particle_ends_inside_by_the_reference_or_the_exact_judge() {
             case.name
         );
         assert!(
-            deep * 1000 <= free,
-            "{}: {deep} of {free} particles deeper than a pixel in the exact body",
+            deep == 0 && worst <= px,
+            "{}: {deep} of {free} particles deeper than a pixel in the exact body (deepest {worst} m)",
             case.name
         );
     }
