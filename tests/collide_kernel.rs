@@ -13,8 +13,8 @@ use tryon::bench::queries::{drape, BenchScene, DrapeCollider, Snapshot};
 use tryon::bench::Collider;
 use tryon::body::shapes::uv_sphere;
 use tryon::collide::{
-    collide_particles, collide_particles_with, detect, detect::BACKOFF_M, is_inside, reference,
-    BodyMaps, CollisionStats, ContactKind, ContactParams, Detection, MapView, ParticleView,
+    collide_particles_with, detect, detect::BACKOFF_M, is_inside, reference, BodyMaps,
+    CollisionStats, ContactKind, ContactParams, Detection, MapView, ParticleView,
 };
 use tryon::mesh::exact::ExactBody;
 use tryon::mesh::import::{load_mesh, Units};
@@ -115,10 +115,13 @@ fn params(mode: CollisionMode, slide: bool) -> ContactParams {
     }
 }
 
-/// Positions, velocities, contact flags and stats of one pass, floats as bits.
-type Answer = (Vec<[u32; 3]>, Vec<[u32; 3]>, Vec<bool>, CollisionStats);
-
-fn answer<V: MapView>(view: &V, p: &ContactParams, s: &Snapshot) -> Answer {
+/// Positions, velocities, contact flags and stats after one pass of the kernel through `view`
+/// on a fresh copy of `s` (a seventh of the contact flags already set, which it must keep).
+fn run_pass<V: MapView>(
+    view: &V,
+    p: &ContactParams,
+    s: &Snapshot,
+) -> (Vec<Vec3>, Vec<Vec3>, Vec<bool>, CollisionStats) {
     let (mut pos, mut vel) = (s.pos.clone(), s.vel.clone());
     let mut c: Vec<bool> = (0..s.pos.len()).map(|i| i % 7 == 0).collect();
     let stats = collide_particles_with(
@@ -132,6 +135,14 @@ fn answer<V: MapView>(view: &V, p: &ContactParams, s: &Snapshot) -> Answer {
             in_contact: &mut c,
         },
     );
+    (pos, vel, c, stats)
+}
+
+/// [`run_pass`] with floats as bits.
+type Answer = (Vec<[u32; 3]>, Vec<[u32; 3]>, Vec<bool>, CollisionStats);
+
+fn answer<V: MapView>(view: &V, p: &ContactParams, s: &Snapshot) -> Answer {
+    let (pos, vel, c, stats) = run_pass(view, p, s);
     let bits = |v: &[Vec3]| -> Vec<[u32; 3]> {
         v.iter()
             .map(|q| [q.x.to_bits(), q.y.to_bits(), q.z.to_bits()])
@@ -287,7 +298,8 @@ fn swept_contacts_are_where_dense_sampling_first_enters() {
     }
 }
 
-/// After one pass of `collide_particles` on every recorded step (both modes, slide on and off)
+/// After one pass of the kernel (through the packed view, as `collide_particles` runs it) on
+/// every recorded step (both modes, slide on and off)
 /// no particle is inside by the reference's Eq. (4), and by the exact judge on the ε-offset
 /// mesh none is deeper than one map pixel (the maps see the surface to a pixel).
 #[test]
@@ -297,23 +309,12 @@ fn no_particle_ends_inside_by_the_reference_or_the_exact_judge() {
         let eps = SimParams::default().epsilon_m;
         let exact = ExactBody::new(&case.body.offset(eps));
         let px = m.frame.pixel_m(m.size);
+        let packed = m.packed().expect("map small enough to pack");
         let (mut free, mut deep, mut worst) = (0usize, 0usize, 0.0f32);
         for s in &case.snaps {
             for mode in [CollisionMode::Continuous, CollisionMode::Discrete] {
                 for slide in [true, false] {
-                    let (mut pos, mut vel) = (s.pos.clone(), s.vel.clone());
-                    let mut c = vec![false; pos.len()];
-                    collide_particles(
-                        m,
-                        &params(mode, slide),
-                        ParticleView {
-                            prev: &s.prev,
-                            pos: &mut pos,
-                            vel: &mut vel,
-                            pinned: &s.pinned,
-                            in_contact: &mut c,
-                        },
-                    );
+                    let (pos, ..) = run_pass(packed, &params(mode, slide), s);
                     for (i, &q) in pos.iter().enumerate() {
                         if s.pinned[i] {
                             continue;

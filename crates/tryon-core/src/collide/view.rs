@@ -104,18 +104,32 @@ pub fn inside_in_cell(c: Cell, at: &CellAt, i: Vec3, own: impl FnOnce(i32, i32) 
 /// What the collision kernel reads of a pair of body maps. Required methods are raw reads;
 /// the provided ones are the surface and inside rules, written once for every view.
 pub trait MapView: Sync {
-    /// Camera placement and Eq. (3) transforms.
-    fn frame(&self) -> &BodyFrame;
-    /// Map side, pixels.
-    fn size(&self) -> u32;
-    /// Offset ε the body was baked with, metres.
-    fn epsilon_m(&self) -> f32;
+    /// The maps' camera frame, side in pixels and the offset ε they were baked with (metres).
+    fn header(&self) -> (&BodyFrame, u32, f32);
     /// Normalised depth of pixel `(x, y)`: [`FAR`] where empty or outside the map.
     fn depth_at(&self, side: Side, x: i32, y: i32) -> f32;
     /// The bilinear cell with lower-left pixel `(x0, y0)`, see [`Cell`].
     fn cell(&self, side: Side, x0: i32, y0: i32) -> Cell;
     /// Unit world normal of pixel `(x, y)`, None where the map is empty or outside it.
     fn normal_at(&self, side: Side, x: i32, y: i32) -> Option<Vec3>;
+
+    /// Camera placement and Eq. (3) transforms.
+    #[inline(always)]
+    fn frame(&self) -> &BodyFrame {
+        self.header().0
+    }
+
+    /// Map side, pixels.
+    #[inline(always)]
+    fn size(&self) -> u32 {
+        self.header().1
+    }
+
+    /// Offset ε the body was baked with, metres.
+    #[inline(always)]
+    fn epsilon_m(&self) -> f32 {
+        self.header().2
+    }
 
     /// The surface depth at image point `(x, y)` (pixels) read as pixel `(ix, iy)`, see
     /// [`surface_in_cell`]: one cell read in the common case (pixel `(ix, iy)` a corner of the
@@ -147,16 +161,8 @@ pub trait MapView: Sync {
 
 impl MapView for BodyMaps {
     #[inline(always)]
-    fn frame(&self) -> &BodyFrame {
-        &self.frame
-    }
-    #[inline(always)]
-    fn size(&self) -> u32 {
-        self.size
-    }
-    #[inline(always)]
-    fn epsilon_m(&self) -> f32 {
-        self.epsilon_m
+    fn header(&self) -> (&BodyFrame, u32, f32) {
+        (&self.frame, self.size, self.epsilon_m)
     }
     #[inline(always)]
     fn depth_at(&self, side: Side, x: i32, y: i32) -> f32 {
@@ -291,16 +297,8 @@ impl PackedMaps {
 
 impl MapView for PackedMaps {
     #[inline(always)]
-    fn frame(&self) -> &BodyFrame {
-        &self.frame
-    }
-    #[inline(always)]
-    fn size(&self) -> u32 {
-        self.size
-    }
-    #[inline(always)]
-    fn epsilon_m(&self) -> f32 {
-        self.epsilon_m
+    fn header(&self) -> (&BodyFrame, u32, f32) {
+        (&self.frame, self.size, self.epsilon_m)
     }
     #[inline(always)]
     fn depth_at(&self, side: Side, x: i32, y: i32) -> f32 {
