@@ -2,6 +2,7 @@
 
 pub mod detect;
 pub mod frame;
+pub mod ground;
 pub mod maps;
 pub mod preview;
 pub mod reference;
