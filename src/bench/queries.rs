@@ -12,7 +12,7 @@ use super::exact_ref::ExactRef;
 use super::Collider;
 use crate::cloth::step;
 use crate::cloth::Cloth;
-use crate::collide::{response, CollisionStats};
+use crate::collide::{response, CollisionStats, ContactParams, ParticleView};
 use crate::mesh::import::{load_mesh, Units};
 use crate::mesh::{Aabb, TriMesh};
 use crate::params::SimParams;
@@ -311,13 +311,14 @@ impl BodyCollider for DrapeCollider<'_> {
             DrapeCollider::ExactSwept(e) => super::collide_exact(
                 e,
                 true,
-                p.friction,
-                p.restitution,
-                &c.prev,
-                &mut c.pos,
-                &mut c.vel,
-                skip,
-                &mut c.in_contact,
+                &ContactParams::from(p),
+                ParticleView {
+                    prev: &c.prev,
+                    pos: &mut c.pos,
+                    vel: &mut c.vel,
+                    pinned: skip,
+                    in_contact: &mut c.in_contact,
+                },
             ),
         }
     }

@@ -1,84 +1,82 @@
-//! The straightforward serial collision pass, kept (with the same rules as the optimised pass) as the unoptimised baseline: the
-//! `tryon perf` area `collide` times it beside the optimised [`super::collide_particles`], and
-//! the equivalence tests check that the optimised pass gives bit-identical results.
+//! An independent judge of the collision kernel that shares none of its code: Eq. (4) evaluated
+//! straight from the map arrays (library `floor`, bilinear weights as products, no map view),
+//! and the P'→P segment sampled densely instead of walked. It is slow (every sample is a full
+//! inside test) and exact only to its sampling step, which is what makes it a check: a wrong
+//! walk, slide or inside rule in the kernel disagrees with it, and a shared bug cannot hide.
+//! Tests compare the kernel with it (and with the exact mesh judge, `mesh::exact`).
 
-use super::detect::{detect, ContactKind, Detection};
-use super::{response, BodyMaps, CollisionStats};
-use crate::params::CollisionMode;
+use super::frame::Side;
+use super::maps::{BodyMaps, FAR};
 use glam::Vec3;
 
-/// The signature shared by [`super::collide_particles`] and [`collide_particles_reference`]
-/// (for benchmarks and tests that run both).
-pub type CollideFn = fn(
-    &BodyMaps,
-    CollisionMode,
-    f32,
-    f32,
-    bool,
-    &[Vec3],
-    &mut [Vec3],
-    &mut [Vec3],
-    &[bool],
-    &mut [bool],
-) -> CollisionStats;
+/// Normalised depth of the surface one map sees at image point `(x, y)` (pixels), or None
+/// where the pixel holding the point is empty: the bilinear blend of the four pixel centres
+/// around the point when all four are covered, else the pixel's own depth.
+pub fn surface(maps: &BodyMaps, side: Side, x: f32, y: f32) -> Option<f32> {
+    let s = maps.size as i64;
+    let depth = &maps.side(side).depth;
+    let read = |px: i64, py: i64| -> Option<f32> {
+        let covered = (0..s).contains(&px) && (0..s).contains(&py);
+        covered
+            .then(|| depth[(py * s + px) as usize])
+            .filter(|&d| d < FAR)
+    };
+    let own = read(x.floor() as i64, y.floor() as i64)?;
+    let (cx, cy) = ((x - 0.5).floor(), (y - 0.5).floor());
+    let (wx, wy) = (x - 0.5 - cx, y - 0.5 - cy);
+    let (cx, cy) = (cx as i64, cy as i64);
+    let corners = [
+        (read(cx, cy), (1.0 - wx) * (1.0 - wy)),
+        (read(cx + 1, cy), wx * (1.0 - wy)),
+        (read(cx, cy + 1), (1.0 - wx) * wy),
+        (read(cx + 1, cy + 1), wx * wy),
+    ];
+    let blend = corners
+        .iter()
+        .try_fold(0.0f32, |sum, &(d, w)| Some(sum + d? * w));
+    Some(blend.unwrap_or(own))
+}
 
-/// The unoptimised baseline of [`super::collide_particles`] (same signature, same results):
-/// one particle after the other through [`detect`] and the response of [`response`].
-/// Kept for benchmarks and equivalence tests; the simulation uses the optimised pass.
-#[allow(clippy::too_many_arguments)]
-pub fn collide_particles_reference(
-    maps: &BodyMaps,
-    mode: CollisionMode,
-    friction: f32,
-    restitution: f32,
-    slide: bool,
-    prev: &[Vec3],
-    pos: &mut [Vec3],
-    vel: &mut [Vec3],
-    pinned: &[bool],
-    in_contact: &mut [bool],
-) -> CollisionStats {
-    let mut stats = CollisionStats::default();
-    let bbox = maps.frame.aabb();
-    for i in 0..pos.len() {
-        // continuous mode: a particle that ends outside the body box may still have crossed
-        // it during the step (a 20 m/s drop through a plate only millimetres thick)
-        let relevant = bbox.contains(pos[i])
-            || (mode == CollisionMode::Continuous
-                && super::segment_meets_box(prev[i], pos[i], &bbox));
-        if pinned[i] || !relevant {
-            continue;
-        }
-        if let Detection::Inside(mut c) = detect(maps, mode, prev[i], pos[i]) {
-            // A swept contact means the particle moved into the body; a normal that says it
-            // moved out (Vassilev's front/back choice on a body whose box centre is not its
-            // middle, or a silhouette pixel) would let Eq. (5) keep the inward velocity step
-            // after step while the position is held: use the reverse motion instead.
-            let motion = pos[i] - prev[i];
-            if c.kind != ContactKind::NearestZ
-                && motion.dot(c.normal) >= 0.0
-                && motion.length_squared() > 0.0
-            {
-                c.normal = -motion.normalize();
-            }
-            if slide && mode == CollisionMode::Continuous {
-                let (q, stuck) = response::slide(maps, c.point, pos[i], c.normal, friction);
-                pos[i] = q;
-                vel[i] = if stuck {
-                    response::stick(vel[i], c.normal, restitution)
-                } else {
-                    response::respond(vel[i], c.normal, friction, restitution)
-                };
-            } else {
-                pos[i] = c.point;
-                vel[i] = response::respond(vel[i], c.normal, friction, restitution);
-            }
-            in_contact[i] = true;
-            stats.contacts += 1;
-            if c.kind == ContactKind::NearestZ {
-                stats.degenerate += 1;
-            }
-        }
-    }
-    stats
+/// Signed depth of world point `p` behind one map's surface, normalised (positive: behind it,
+/// i.e. inside on that side), or None where that map is empty at `p` or `p` is off the map.
+pub fn depth_behind(maps: &BodyMaps, side: Side, p: Vec3) -> Option<f32> {
+    let i = maps.frame.to_side_image(p, side, maps.size);
+    Some(i.z - surface(maps, side, i.x, i.y)?)
+}
+
+/// Eq. (4): `p` is inside when it lies in the body box and at or behind the surface on both
+/// maps.
+pub fn inside(maps: &BodyMaps, p: Vec3) -> bool {
+    maps.frame.aabb().contains(p)
+        && [Side::Front, Side::Back]
+            .iter()
+            .all(|&side| depth_behind(maps, side, p).is_some_and(|d| d >= 0.0))
+}
+
+/// How clearly `p` is inside or outside: the smaller of the two sides' |depth behind the
+/// surface| in metres (0 off a map); a point closer than a rounding error to a surface may be
+/// called either way by two correct implementations.
+pub fn margin_m(maps: &BodyMaps, p: Vec3) -> f32 {
+    let w = maps.frame.depth_range_m();
+    [Side::Front, Side::Back]
+        .iter()
+        .map(|&side| depth_behind(maps, side, p).map_or(f32::INFINITY, |d| d.abs() * w))
+        .fold(f32::INFINITY, f32::min)
+}
+
+/// The first of `samples + 1` evenly spaced points `prev + k/samples · (p − prev)` that is
+/// inside by [`inside`], as its segment parameter `k / samples`; None when no sample is.
+pub fn first_inside(maps: &BodyMaps, prev: Vec3, p: Vec3, samples: usize) -> Option<f32> {
+    let n = samples.max(1);
+    (0..=n)
+        .map(|k| k as f32 / n as f32)
+        .find(|&t| inside(maps, prev.lerp(p, t)))
+}
+
+/// Samples (of `samples + 1`) of the segment `prev → p` that are inside by [`inside`].
+pub fn inside_samples(maps: &BodyMaps, prev: Vec3, p: Vec3, samples: usize) -> usize {
+    let n = samples.max(1);
+    (0..=n)
+        .filter(|&k| inside(maps, prev.lerp(p, k as f32 / n as f32)))
+        .count()
 }
