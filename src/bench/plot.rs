@@ -1,8 +1,8 @@
 //! PNG plots of the benchmark, drawn directly with `image` (axes, log scales, lines, markers,
-//! legend) and text with the Hack font that `epaint_default_fonts` bundles (no system fonts).
+//! legend) and text through `tryon_text`, the one text rasteriser (the bundled Hack font, no
+//! system fonts).
 
 use super::run::{BenchResults, Row};
-use ab_glyph::{Font, FontRef, PxScale, ScaleFont};
 use image::{Rgb, RgbImage};
 use std::path::Path;
 
@@ -55,12 +55,11 @@ pub const COLORS: [[u8; 3]; 6] = [
     [140, 86, 75],
 ];
 
-struct Canvas<'f> {
+struct Canvas {
     img: RgbImage,
-    font: Option<FontRef<'f>>,
 }
 
-impl Canvas<'_> {
+impl Canvas {
     fn blend(&mut self, x: i32, y: i32, c: [u8; 3], a: f32) {
         if x < 0 || y < 0 || x >= W as i32 || y >= H as i32 {
             return;
@@ -102,37 +101,11 @@ impl Canvas<'_> {
 
     /// Draws `text` with its left end at `x` and baseline at `y`; returns its width.
     fn text(&mut self, x: f32, y: f32, size: f32, text: &str, c: [u8; 3]) -> f32 {
-        let Some(font) = self.font.clone() else {
-            return 0.0;
-        };
-        let scale = PxScale::from(size);
-        let sf = font.as_scaled(scale);
-        let mut pen = x;
-        for ch in text.chars() {
-            let id = font.glyph_id(ch);
-            let g = id.with_scale_and_position(scale, ab_glyph::point(pen, y));
-            if let Some(og) = font.outline_glyph(g) {
-                let bb = og.px_bounds();
-                let mut draws = Vec::new();
-                og.draw(|gx, gy, cov| draws.push((gx, gy, cov)));
-                for (gx, gy, cov) in draws {
-                    self.blend(
-                        bb.min.x as i32 + gx as i32,
-                        bb.min.y as i32 + gy as i32,
-                        c,
-                        cov,
-                    );
-                }
-            }
-            pen += sf.h_advance(id);
-        }
-        pen - x
+        tryon_text::draw_text(x, y, size, text, |px, py, cov| self.blend(px, py, c, cov))
     }
 
     fn text_width(&self, size: f32, text: &str) -> f32 {
-        let Some(font) = &self.font else { return 0.0 };
-        let sf = font.as_scaled(PxScale::from(size));
-        text.chars().map(|ch| sf.h_advance(font.glyph_id(ch))).sum()
+        tryon_text::text_width(size, text)
     }
 }
 
@@ -197,10 +170,8 @@ fn axis(vals: &[f64], log: bool) -> (f64, f64, Vec<f64>) {
 
 /// Renders `plot` to a PNG at `path`.
 pub fn render(plot: &Plot, path: &Path) -> anyhow::Result<()> {
-    let font = FontRef::try_from_slice(epaint_default_fonts::HACK_REGULAR).ok();
     let mut cv = Canvas {
         img: RgbImage::from_pixel(W, H, Rgb([255, 255, 255])),
-        font,
     };
     let xs: Vec<f64> = plot
         .series

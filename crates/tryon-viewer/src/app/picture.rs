@@ -1,16 +1,11 @@
-//! Pictures made on the CPU with the `image` crate: text labels (the Hack font that
-//! `epaint_default_fonts` bundles, drawn with `ab_glyph`), side-by-side composites, the
+//! Pictures made on the CPU with the `image` crate: text labels (`tryon_text`, the one text
+//! rasteriser), side-by-side composites, the
 //! time-stamped screenshot names, and a small z-buffered rasteriser that colours the cloth by
 //! its distance to the body (the bumpy-vs-smooth close-ups of `tryon compare`).
 
 use crate::params::{CollisionMode, SimParams};
-use ab_glyph::{Font, FontRef, PxScale, ScaleFont};
 use glam::{Mat4, Vec3, Vec4Swizzles};
 use image::{Rgba, RgbaImage};
-
-fn font() -> Option<FontRef<'static>> {
-    FontRef::try_from_slice(epaint_default_fonts::HACK_REGULAR).ok()
-}
 
 fn blend(img: &mut RgbaImage, x: i32, y: i32, c: [u8; 4], a: f32) {
     if x < 0 || y < 0 || x >= img.width() as i32 || y >= img.height() as i32 {
@@ -26,36 +21,12 @@ fn blend(img: &mut RgbaImage, x: i32, y: i32, c: [u8; 4], a: f32) {
 
 /// Width in pixels of `text` at `size` pixels.
 pub fn text_width(size: f32, text: &str) -> f32 {
-    let Some(f) = font() else { return 0.0 };
-    let sf = f.as_scaled(PxScale::from(size));
-    text.chars().map(|ch| sf.h_advance(f.glyph_id(ch))).sum()
+    tryon_text::text_width(size, text)
 }
 
 /// Draws `text` with its left end at `x` and its baseline at `y`.
 pub fn draw_text(img: &mut RgbaImage, x: f32, y: f32, size: f32, text: &str, color: [u8; 4]) {
-    let Some(f) = font() else { return };
-    let scale = PxScale::from(size);
-    let sf = f.as_scaled(scale);
-    let mut pen = x;
-    for ch in text.chars() {
-        let id = f.glyph_id(ch);
-        let g = id.with_scale_and_position(scale, ab_glyph::point(pen, y));
-        if let Some(og) = f.outline_glyph(g) {
-            let bb = og.px_bounds();
-            let mut cov = Vec::new();
-            og.draw(|gx, gy, c| cov.push((gx, gy, c)));
-            for (gx, gy, c) in cov {
-                blend(
-                    img,
-                    bb.min.x as i32 + gx as i32,
-                    bb.min.y as i32 + gy as i32,
-                    color,
-                    c,
-                );
-            }
-        }
-        pen += sf.h_advance(id);
-    }
+    tryon_text::draw_text(x, y, size, text, |px, py, c| blend(img, px, py, color, c));
 }
 
 /// Fills a rectangle with `color` blended over the image.
