@@ -141,6 +141,9 @@ pub struct SimParams {
     /// A floor at the body's lowest point (its ε-offset soles) that the cloth collides with,
     /// with the same friction and restitution. Default: true.
     pub ground: bool,
+    /// Cloth self-collision: particles keep this far from the cloth's own triangles, metres;
+    /// 0 turns self-collision off (`cloth::self_collision`). Default: 0.003.
+    pub self_thickness_m: f32,
 }
 
 impl Default for SimParams {
@@ -170,6 +173,7 @@ impl Default for SimParams {
             xpbd_substeps: 20,
             sleep_speed_m_per_s: 0.005,
             ground: true,
+            self_thickness_m: 0.003,
         }
     }
 }
@@ -393,6 +397,20 @@ pub static SPECS: &[ParamSpec] = &[
         Collision,
         "Restitution coefficient of the collision response, Eq. (5): 0 stops the normal motion, \
          1 bounces it back whole."
+    ),
+    spec!(
+        self_thickness_m,
+        "self thickness",
+        None,
+        "m",
+        (0.0, 0.02),
+        (0.0, 0.01),
+        false,
+        (1000.0, "mm"),
+        Collision,
+        "Cloth self-collision: particles keep this far from the cloth's own triangles (not the \
+         ones they belong to); 0 turns self-collision off. Keep it under about half the particle \
+         spacing."
     ),
     spec!(
         stretch_stiffness_n_per_m,

@@ -6,6 +6,7 @@
 //! books its time and items in [`StageCounters`], and time spent in rolled-back attempts has its
 //! own bucket.
 
+use crate::cloth::self_collision::SelfCollision;
 use crate::cloth::sleep::SleepState;
 use crate::cloth::{step, Cloth, StepPlan};
 use crate::collide::{collide_particles, BodyMaps, CollisionStats};
@@ -30,6 +31,12 @@ pub struct StageCounters {
     pub collide_ms: f64,
     /// Particles the collide stage tested (awake, not pinned), summed over steps.
     pub collide_particles: u64,
+    /// Self-collision stage (`cloth::self_collision`), milliseconds.
+    pub self_ms: f64,
+    /// Self-collision passes run (each after a step; see `SelfCollision::after_step`).
+    pub self_passes: u64,
+    /// Particle–triangle self-contacts resolved, summed over passes.
+    pub self_contacts: u64,
     /// Weld stage, milliseconds.
     pub weld_ms: f64,
     /// Sleep stage, milliseconds.
@@ -47,6 +54,9 @@ impl StageCounters {
         self.iterations += o.iterations;
         self.collide_ms += o.collide_ms;
         self.collide_particles += o.collide_particles;
+        self.self_ms += o.self_ms;
+        self.self_passes += o.self_passes;
+        self.self_contacts += o.self_contacts;
         self.weld_ms += o.weld_ms;
         self.sleep_ms += o.sleep_ms;
         self.guard_ms += o.guard_ms;
@@ -55,7 +65,7 @@ impl StageCounters {
 
     /// Time of the stages of the accepted attempt, milliseconds.
     pub fn accepted_ms(&self) -> f64 {
-        self.integrate_ms + self.collide_ms + self.weld_ms + self.sleep_ms
+        self.integrate_ms + self.collide_ms + self.self_ms + self.weld_ms + self.sleep_ms
     }
 }
 
@@ -200,6 +210,8 @@ pub struct Pipeline {
     pub weld: Option<WeldFn>,
     /// Divergence guard state ([`guard`]).
     guard: guard::GuardState,
+    /// Self-collision stage scratch (re-anchored every frame, so not checkpointed).
+    self_collision: SelfCollision,
 }
 
 impl std::ops::Deref for Pipeline {
@@ -237,6 +249,7 @@ impl Pipeline {
             integrator: integrator::make(params.integrator),
             weld: None,
             guard: guard::GuardState::default(),
+            self_collision: SelfCollision::default(),
             state: SimState {
                 cloth,
                 sleep: SleepState::default(),
@@ -332,6 +345,12 @@ impl Pipeline {
         self.integrator.begin_frame(&st.cloth, p, asleep);
         fs.stages.integrate_ms += ms_since(t);
         let floor = if p.ground { body.floor_y_m() } else { None };
+        let self_on = p.self_thickness_m > 0.0;
+        if self_on {
+            let t = Instant::now();
+            self.self_collision.begin_frame(&st.cloth);
+            fs.stages.self_ms += ms_since(t);
+        }
         let mut time = st.time_s;
         for k in 0..substeps {
             // integrate
@@ -355,6 +374,16 @@ impl Pipeline {
                 c.contacts += g.contacts;
             }
             let t2 = Instant::now();
+            // self-collision, whenever the motion since the last pass reaches the bound
+            if self_on {
+                let sc = &mut self.self_collision;
+                if sc.after_step(p, &st.cloth, &skip, k + 1 == substeps) {
+                    let s = sc.pass(p, &mut st.cloth, &skip);
+                    fs.stages.self_passes += 1;
+                    fs.stages.self_contacts += s.contacts as u64;
+                }
+                fs.stages.self_ms += ms_since(t2);
+            }
             fs.stages.integrate_ms += (t1 - t0).as_secs_f64() * 1e3;
             fs.stages.collide_ms += (t2 - t1b).as_secs_f64() * 1e3;
             fs.stages.collide_particles += awake;

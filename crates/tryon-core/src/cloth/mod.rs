@@ -5,6 +5,7 @@
 
 pub mod layout;
 pub mod order;
+pub mod self_collision;
 pub mod sheet;
 pub mod sleep;
 pub mod springs;
@@ -50,6 +51,12 @@ pub struct Cloth {
     pub bend: Vec<Spring>,
     /// Seam pairs pulled together by zero-rest-length springs with a clamped force.
     pub seams: Vec<[u32; 2]>,
+    /// The pattern's seam pairs as sewn, in the particle indices the cloth was built with; kept
+    /// through welding (with [`Cloth::particle_of`]) so the report measures every seam.
+    pub pattern_seams: Vec<[u32; 2]>,
+    /// The current particle of each particle the cloth was built with (welding merges them);
+    /// empty while no weld happened (each is itself).
+    pub particle_of: Vec<u32>,
     /// Scratch force accumulator (newtons), kept to avoid a per-step allocation.
     pub(crate) force: Vec<Vec3>,
     /// Scratch per-spring forces of the optimised solver (newtons, on each spring's first end).
@@ -100,6 +107,8 @@ impl Cloth {
             stretch,
             bend,
             seams: Vec::new(),
+            pattern_seams: Vec::new(),
+            particle_of: Vec::new(),
         }
     }
 

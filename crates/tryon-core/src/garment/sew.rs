@@ -79,6 +79,7 @@ pub fn garment_to_cloth(g: &Garment, params: &SimParams) -> Cloth {
     c.pos = g.positions.clone();
     c.prev = g.positions.clone();
     c.seams = g.seams.clone();
+    c.pattern_seams = g.seams.clone();
     c.uvs = g.uvs.clone();
     c
 }
@@ -277,6 +278,11 @@ fn merge_particles(cloth: &mut Cloth, dsu: &mut Dsu) {
     cloth.stretch = stretch;
     cloth.bend = bend;
     cloth.seams = seams;
+    cloth.particle_of = if cloth.particle_of.is_empty() {
+        remap
+    } else {
+        cloth.particle_of.iter().map(|&i| map(i)).collect()
+    };
     cloth.force = vec![Vec3::ZERO; m];
 }
 

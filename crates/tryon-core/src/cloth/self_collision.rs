@@ -1,0 +1,551 @@
+//! Cloth self-collision, a stage of the frame pipeline (`sim::Pipeline`): every awake particle is
+//! kept `self_thickness_m` away from the cloth's own triangles that it does not belong to, and the
+//! exact count of intersecting triangle pairs the drape report quotes. One uniform grid of
+//! triangle boxes ([`TriangleGrid`]) serves both.
+//!
+//! A pass runs on the motion since the previous pass (the anchor positions): the grid holds each
+//! triangle's box grown by the thickness plus the largest displacement since the anchor, the
+//! candidate pairs are found in parallel (in particle order, so the result does not depend on the
+//! thread count) and resolved one after the other, Gauss–Seidel: a symmetric, mass-weighted
+//! position correction along the contact normal, then a velocity filter that stops the
+//! approaching normal motion and applies Coulomb friction (`friction`) to the tangential one.
+//! The side a particle must stay on is the side it was on at the anchor, so a particle that
+//! crossed a triangle since then is pushed back, not through.
+//!
+//! Tunnelling: the pipeline runs a pass whenever the summed largest per-step displacement since
+//! the last pass reaches half the thickness (so no pair can approach by more than the thickness
+//! between passes), and at the end of every frame. What is skipped: pinned and sleeping
+//! particles are not tested (they still hold their triangles in place: infinite mass), and a cloth
+//! whose triangle normals all lie within [`FLAT_CONE_COS`] of their mean is a height field over
+//! one plane that cannot fold onto itself, so the pass does no work until it folds. Panels
+//! whose boxes cannot meet never share a grid cell. Topological neighbours are excluded: a
+//! particle never collides with a triangle it is a corner of, nor with one whose corner is its
+//! seam partner (welded pairs are one particle). Edge–edge proximity is not tested.
+
+use super::Cloth;
+use crate::params::SimParams;
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// Cosine of the normal-cone half angle under which a cloth counts as flat (60°).
+pub const FLAT_CONE_COS: f32 = 0.5;
+
+/// What one self-collision pass did.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SelfPassStats {
+    /// Particle–triangle contacts resolved.
+    pub contacts: usize,
+    /// Particles tested (awake, not pinned).
+    pub tested: usize,
+    /// The pass was skipped because the cloth is flat (see [`FLAT_CONE_COS`]).
+    pub flat: bool,
+}
+
+/// A uniform grid of triangle boxes: each triangle is listed in every cell its (grown) box
+/// touches; the entries are sorted by cell, so lookups are binary searches and the order is
+/// fixed.
+#[derive(Debug, Clone, Default)]
+pub struct TriangleGrid {
+    origin: Vec3,
+    cell_m: f32,
+    entries: Vec<(u64, u32)>,
+}
+
+const KEY_BITS: u32 = 21;
+const KEY_MAX: i64 = (1 << KEY_BITS) - 1;
+
+impl TriangleGrid {
+    /// Rebuilds the grid over `triangles` at `pos`, boxes grown by `grow_m`, cells of `cell_m`.
+    pub fn build(&mut self, pos: &[Vec3], triangles: &[[u32; 3]], grow_m: f32, cell_m: f32) {
+        self.entries.clear();
+        let b = crate::mesh::Aabb::from_points(pos);
+        self.origin = b.min - Vec3::splat(grow_m + cell_m);
+        // keep every cell index inside the key's bits, whatever the cloth's extent
+        let extent = (b.max - b.min).max_element() + 2.0 * (grow_m + cell_m);
+        self.cell_m = cell_m.max(extent / (KEY_MAX as f32 - 2.0)).max(1e-6);
+        for (t, tri) in triangles.iter().enumerate() {
+            let [a, bb, c] = tri.map(|i| pos[i as usize]);
+            let lo = self.cell(a.min(bb).min(c) - Vec3::splat(grow_m));
+            let hi = self.cell(a.max(bb).max(c) + Vec3::splat(grow_m));
+            for x in lo[0]..=hi[0] {
+                for y in lo[1]..=hi[1] {
+                    for z in lo[2]..=hi[2] {
+                        self.entries.push((key([x, y, z]), t as u32));
+                    }
+                }
+            }
+        }
+        self.entries.sort_unstable();
+    }
+
+    /// Integer cell of a point (clamped into the grid).
+    fn cell(&self, p: Vec3) -> [i64; 3] {
+        let q = (p - self.origin) / self.cell_m;
+        [q.x, q.y, q.z].map(|v| (v.floor() as i64).clamp(0, KEY_MAX))
+    }
+
+    /// Triangles listed in the cell holding `p`, in triangle order.
+    pub fn near(&self, p: Vec3) -> impl Iterator<Item = u32> + '_ {
+        self.in_cell(key(self.cell(p)))
+    }
+
+    fn in_cell(&self, k: u64) -> impl Iterator<Item = u32> + '_ {
+        let start = self.entries.partition_point(|e| e.0 < k);
+        self.entries[start..]
+            .iter()
+            .take_while(move |e| e.0 == k)
+            .map(|e| e.1)
+    }
+}
+
+fn key(c: [i64; 3]) -> u64 {
+    ((c[0] as u64) << (2 * KEY_BITS)) | ((c[1] as u64) << KEY_BITS) | c[2] as u64
+}
+
+/// Each particle's seam class: the smallest particle index joined to it by seam pairs (itself
+/// when it has none). Two particles of one class count as the same particle for adjacency.
+pub fn seam_classes(n: usize, seams: &[[u32; 2]]) -> Vec<u32> {
+    let mut root: Vec<u32> = (0..n as u32).collect();
+    fn find(r: &mut [u32], mut x: u32) -> u32 {
+        while r[x as usize] != x {
+            let p = r[r[x as usize] as usize];
+            r[x as usize] = p;
+            x = p;
+        }
+        x
+    }
+    for &[a, b] in seams {
+        if (a as usize) < n && (b as usize) < n {
+            let (ra, rb) = (find(&mut root, a), find(&mut root, b));
+            let (lo, hi) = (ra.min(rb), ra.max(rb));
+            root[hi as usize] = lo;
+        }
+    }
+    (0..n as u32).map(|i| find(&mut root, i)).collect()
+}
+
+/// Closest point to `p` on triangle `abc` as barycentric weights (Ericson, Real-Time Collision
+/// Detection §5.1.5).
+fn closest_barycentric(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> [f32; 3] {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return [1.0, 0.0, 0.0];
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return [0.0, 1.0, 0.0];
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return [1.0 - v, v, 0.0];
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return [0.0, 0.0, 1.0];
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return [1.0 - w, 0.0, w];
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return [0.0, 1.0 - w, w];
+    }
+    let denom = 1.0 / (va + vb + vc);
+    let (v, w) = (vb * denom, vc * denom);
+    [1.0 - v - w, v, w]
+}
+
+/// A particle–triangle contact found by the parallel search.
+#[derive(Debug, Clone, Copy)]
+struct Contact {
+    particle: u32,
+    tri: [u32; 3],
+    bary: [f32; 3],
+    /// Unit normal pointing to the side the particle must stay on.
+    normal: Vec3,
+}
+
+/// True when the cloth's triangle normals all lie within [`FLAT_CONE_COS`] of their
+/// area-weighted mean: a height field over one plane, which cannot touch itself.
+pub fn is_flat(pos: &[Vec3], triangles: &[[u32; 3]]) -> bool {
+    let n: Vec<Vec3> = triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| pos[i as usize]);
+            (b - a).cross(c - a)
+        })
+        .collect();
+    let mean = n.iter().copied().sum::<Vec3>().normalize_or_zero();
+    mean != Vec3::ZERO
+        && n.iter()
+            .all(|v| v.dot(mean) >= FLAT_CONE_COS * v.length() - 1e-12)
+}
+
+/// Scratch and cached topology of the self-collision stage, kept by the pipeline between passes
+/// (rebuilt when the topology changes). Not part of the checkpointed state: every frame starts
+/// its anchor afresh.
+#[derive(Debug, Clone, Default)]
+pub struct SelfCollision {
+    grid: TriangleGrid,
+    classes: Vec<u32>,
+    topology: (usize, usize, usize),
+    cell_m: f32,
+    /// Positions at the last pass (or the frame start), metres.
+    anchor: Vec<Vec3>,
+    /// Summed largest per-step displacement since the anchor, metres.
+    moved_m: f32,
+}
+
+impl SelfCollision {
+    /// Starts a frame: the anchor is the cloth as it is now.
+    pub fn begin_frame(&mut self, cloth: &Cloth) {
+        self.anchor.clear();
+        self.anchor.extend_from_slice(&cloth.pos);
+        self.moved_m = 0.0;
+        let topo = (cloth.pos.len(), cloth.triangles.len(), cloth.seams.len());
+        if topo != self.topology {
+            self.topology = topo;
+            self.classes = seam_classes(cloth.pos.len(), &cloth.seams);
+            let (sum, k) = cloth
+                .stretch
+                .iter()
+                .fold((0.0f32, 0usize), |(s, k), sp| (s + sp.rest_m, k + 1));
+            self.cell_m = if k > 0 { sum / k as f32 } else { 0.01 };
+        }
+    }
+
+    /// After an integration step: books the step's largest displacement of a particle not in
+    /// `skip` and says whether a pass is due (the bound of half the thickness is reached, or
+    /// `last` step of the frame).
+    pub fn after_step(&mut self, p: &SimParams, cloth: &Cloth, skip: &[bool], last: bool) -> bool {
+        if p.self_thickness_m <= 0.0 || self.anchor.len() != cloth.pos.len() {
+            return false;
+        }
+        let d2 = cloth
+            .pos
+            .iter()
+            .zip(&cloth.prev)
+            .zip(skip)
+            .filter(|(_, &s)| !s)
+            .map(|((a, b), _)| a.distance_squared(*b))
+            .fold(0.0f32, f32::max);
+        self.moved_m += d2.sqrt();
+        last || self.moved_m >= 0.5 * p.self_thickness_m
+    }
+
+    /// One pass: resolves every contact of an awake particle (not in `skip`) with a
+    /// non-adjacent triangle closer than `self_thickness_m`, then moves the anchor here.
+    pub fn pass(&mut self, p: &SimParams, cloth: &mut Cloth, skip: &[bool]) -> SelfPassStats {
+        let th = p.self_thickness_m;
+        let mut stats = SelfPassStats::default();
+        let awake: Vec<u32> = (0..cloth.pos.len() as u32)
+            .filter(|&i| !skip[i as usize])
+            .collect();
+        if th <= 0.0 || awake.is_empty() || self.anchor.len() != cloth.pos.len() {
+            return stats;
+        }
+        if is_flat(&cloth.pos, &cloth.triangles) {
+            stats.flat = true;
+            self.reset_anchor(cloth);
+            return stats;
+        }
+        stats.tested = awake.len();
+        let reach = th + self.moved_m;
+        self.grid.build(
+            &cloth.pos,
+            &cloth.triangles,
+            reach,
+            self.cell_m.max(2.0 * reach),
+        );
+        let (grid, classes, anchor) = (&self.grid, &self.classes, &self.anchor);
+        let (pos, tris) = (&cloth.pos, &cloth.triangles);
+        let contacts: Vec<Contact> = awake
+            .par_iter()
+            .flat_map_iter(|&i| {
+                let x = pos[i as usize];
+                let ci = classes[i as usize];
+                grid.near(x).filter_map(move |t| {
+                    let tri = tris[t as usize];
+                    if tri.iter().any(|&v| classes[v as usize] == ci) {
+                        return None;
+                    }
+                    let [a, b, c] = tri.map(|v| pos[v as usize]);
+                    let n = (b - a).cross(c - a).normalize_or_zero();
+                    if n == Vec3::ZERO {
+                        return None;
+                    }
+                    let w = closest_barycentric(x, a, b, c);
+                    let q = w[0] * a + w[1] * b + w[2] * c;
+                    let dist = x.distance(q);
+                    let normal = if w.iter().all(|&v| v > 0.0) {
+                        // over the face: the side the particle was on at the anchor, so one
+                        // that crossed the face since then is pushed back
+                        let [a0, b0, c0] = tri.map(|v| anchor[v as usize]);
+                        let q0 = w[0] * a0 + w[1] * b0 + w[2] * c0;
+                        let s0 = (anchor[i as usize] - q0).dot((b0 - a0).cross(c0 - a0));
+                        if s0 < 0.0 {
+                            -n
+                        } else {
+                            n
+                        }
+                    } else if dist > 0.0 {
+                        // beside an edge or a corner: away from the closest point
+                        (x - q) / dist
+                    } else {
+                        return None;
+                    };
+                    let gap = (x - q).dot(normal);
+                    let hit = gap < th && (dist < th || -gap < reach);
+                    hit.then_some(Contact {
+                        particle: i,
+                        tri,
+                        bary: w,
+                        normal,
+                    })
+                })
+            })
+            .collect();
+        for c in &contacts {
+            if resolve(cloth, skip, p, th, c) {
+                stats.contacts += 1;
+            }
+        }
+        self.reset_anchor(cloth);
+        stats
+    }
+
+    fn reset_anchor(&mut self, cloth: &Cloth) {
+        self.anchor.copy_from_slice(&cloth.pos);
+        self.moved_m = 0.0;
+    }
+}
+
+/// Position correction and velocity filter of one contact; false when it needed none.
+fn resolve(cloth: &mut Cloth, skip: &[bool], p: &SimParams, th: f32, c: &Contact) -> bool {
+    let inv = |k: u32| {
+        if skip[k as usize] {
+            0.0
+        } else {
+            1.0 / cloth.mass[k as usize].max(1e-12)
+        }
+    };
+    let i = c.particle;
+    let wi = inv(i);
+    let wt = c.tri.map(inv);
+    let b = c.bary;
+    let denom = wi + b[0] * b[0] * wt[0] + b[1] * b[1] * wt[1] + b[2] * b[2] * wt[2];
+    if denom <= 0.0 {
+        return false;
+    }
+    let n = c.normal;
+    let at = |v: &[Vec3]| {
+        b[0] * v[c.tri[0] as usize] + b[1] * v[c.tri[1] as usize] + b[2] * v[c.tri[2] as usize]
+    };
+    let gap = (cloth.pos[i as usize] - at(&cloth.pos)).dot(n);
+    if gap >= th {
+        return false;
+    }
+    // position: C = gap - th >= 0, gradients n and -b_k n
+    let lambda = (th - gap) / denom;
+    cloth.pos[i as usize] += lambda * wi * n;
+    for k in 0..3 {
+        cloth.pos[c.tri[k] as usize] -= lambda * b[k] * wt[k] * n;
+    }
+    // velocity: stop the approach, Coulomb friction on the sliding part
+    let rel = cloth.vel[i as usize] - at(&cloth.vel);
+    let vn = rel.dot(n);
+    if vn < 0.0 {
+        let vt = rel - vn * n;
+        let vt_len = vt.length();
+        let fric = if vt_len > 0.0 {
+            (p.friction * -vn / vt_len).min(1.0)
+        } else {
+            0.0
+        };
+        let dv = -vn * n - fric * vt;
+        let l = 1.0 / denom;
+        cloth.vel[i as usize] += l * wi * dv;
+        for k in 0..3 {
+            cloth.vel[c.tri[k] as usize] -= l * b[k] * wt[k] * dv;
+        }
+    }
+    true
+}
+
+/// Orientation of `d` against the plane `abc` (six times the signed volume), in f64.
+fn orient(a: [f64; 3], b: [f64; 3], c: [f64; 3], d: [f64; 3]) -> f64 {
+    let s = |u: [f64; 3], v: [f64; 3]| [u[0] - v[0], u[1] - v[1], u[2] - v[2]];
+    let (ab, ac, ad) = (s(b, a), s(c, a), s(d, a));
+    ab[0] * (ac[1] * ad[2] - ac[2] * ad[1]) - ab[1] * (ac[0] * ad[2] - ac[2] * ad[0])
+        + ab[2] * (ac[0] * ad[1] - ac[1] * ad[0])
+}
+
+/// True when segment `pq` crosses the interior of triangle `abc` (strictly: touching and
+/// coplanar segments do not count).
+fn segment_crosses(p: [f64; 3], q: [f64; 3], t: &[[f64; 3]; 3]) -> bool {
+    let (o1, o2) = (orient(t[0], t[1], t[2], p), orient(t[0], t[1], t[2], q));
+    if o1 * o2 >= 0.0 {
+        return false;
+    }
+    let s1 = orient(p, q, t[0], t[1]);
+    let s2 = orient(p, q, t[1], t[2]);
+    let s3 = orient(p, q, t[2], t[0]);
+    (s1 > 0.0 && s2 > 0.0 && s3 > 0.0) || (s1 < 0.0 && s2 < 0.0 && s3 < 0.0)
+}
+
+/// True when two triangles intersect: an edge of one crosses the other (exact up to f64
+/// rounding; coplanar overlaps are not counted).
+pub fn triangles_intersect(a: &[Vec3; 3], b: &[Vec3; 3]) -> bool {
+    let f = |t: &[Vec3; 3]| t.map(|v| [v.x as f64, v.y as f64, v.z as f64]);
+    let (ta, tb) = (f(a), f(b));
+    (0..3).any(|k| segment_crosses(ta[k], ta[(k + 1) % 3], &tb))
+        || (0..3).any(|k| segment_crosses(tb[k], tb[(k + 1) % 3], &ta))
+}
+
+/// Pairs of cloth triangles that intersect and share no particle (seam partners count as one
+/// particle): the exact test of [`triangles_intersect`] on every pair whose boxes share a cell
+/// of a [`TriangleGrid`].
+pub fn self_intersections(cloth: &Cloth) -> usize {
+    let (pos, tris) = (&cloth.pos, &cloth.triangles);
+    if tris.is_empty() {
+        return 0;
+    }
+    let classes = seam_classes(pos.len(), &cloth.seams);
+    let mean_edge = {
+        let s: f32 = cloth.stretch.iter().map(|s| s.rest_m).sum();
+        (s / cloth.stretch.len().max(1) as f32).max(1e-4)
+    };
+    let mut grid = TriangleGrid::default();
+    grid.build(pos, tris, 0.0, 2.0 * mean_edge);
+    let corners = |t: u32| tris[t as usize].map(|v| pos[v as usize]);
+    let boxes: Vec<(Vec3, Vec3)> = (0..tris.len() as u32)
+        .map(|t| {
+            let [a, b, c] = corners(t);
+            (a.min(b).min(c), a.max(b).max(c))
+        })
+        .collect();
+    (0..tris.len() as u32)
+        .into_par_iter()
+        .map(|t| {
+            let (lo, hi) = boxes[t as usize];
+            let (cl, ch) = (grid.cell(lo), grid.cell(hi));
+            let ct = tris[t as usize].map(|v| classes[v as usize]);
+            let mut n = 0usize;
+            for x in cl[0]..=ch[0] {
+                for y in cl[1]..=ch[1] {
+                    for z in cl[2]..=ch[2] {
+                        for u in grid.in_cell(key([x, y, z])) {
+                            if u <= t {
+                                continue;
+                            }
+                            let (ulo, uhi) = boxes[u as usize];
+                            let (mlo, mhi) = (lo.max(ulo), hi.min(uhi));
+                            // boxes apart, or this pair is counted in another shared cell
+                            if mlo.cmpgt(mhi).any() || grid.cell(mlo) != [x, y, z] {
+                                continue;
+                            }
+                            let cu = tris[u as usize].map(|v| classes[v as usize]);
+                            if ct.iter().any(|c| cu.contains(c)) {
+                                continue;
+                            }
+                            if triangles_intersect(&corners(t), &corners(u)) {
+                                n += 1;
+                            }
+                        }
+                    }
+                }
+            }
+            n
+        })
+        .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two unit triangles, the second `dz` above the first and shifted so they do not share
+    /// particles.
+    fn two_layers(dz: f32) -> Cloth {
+        let pos = vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+            Vec3::new(0.2, 0.2, dz),
+            Vec3::new(1.2, 0.2, dz),
+            Vec3::new(0.2, 1.2, dz),
+        ];
+        Cloth::from_mesh(pos, vec![[0, 1, 2], [3, 4, 5]], 0.1)
+    }
+
+    #[test]
+    fn crossing_triangles_intersect_and_parallel_ones_do_not() {
+        let a = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let b = [
+            Vec3::new(0.2, 0.2, -1.0),
+            Vec3::new(0.2, 0.2, 1.0),
+            Vec3::new(0.3, 0.25, 1.0),
+        ];
+        assert!(triangles_intersect(&a, &b));
+        let c = a.map(|v| v + Vec3::Z * 0.01);
+        assert!(!triangles_intersect(&a, &c));
+        let cloth = two_layers(0.01);
+        assert_eq!(self_intersections(&cloth), 0);
+    }
+
+    #[test]
+    fn a_particle_inside_the_thickness_is_pushed_out_momentum_kept() {
+        let mut cloth = two_layers(0.002);
+        // a third layer so the cloth is not flat
+        let p = SimParams {
+            self_thickness_m: 0.004,
+            ..SimParams::default()
+        };
+        cloth.vel[3] = Vec3::new(0.0, 0.0, -1.0);
+        let mut sc = SelfCollision::default();
+        sc.begin_frame(&cloth);
+        // the two parallel layers are flat: no work
+        let skip = vec![false; cloth.len()];
+        assert!(sc.pass(&p, &mut cloth, &skip).flat);
+        // tilt the first triangle's normal away so the cone is wide
+        cloth.triangles[0] = [0, 2, 1];
+        sc.begin_frame(&cloth);
+        let momentum =
+            |c: &Cloth| -> Vec3 { c.vel.iter().zip(&c.mass).map(|(v, m)| *v * *m).sum() };
+        let m0 = momentum(&cloth);
+        let s = sc.pass(&p, &mut cloth, &skip);
+        assert!(s.contacts >= 1, "{s:?}");
+        // particle 3 sits over triangle 0 at (0.2, 0.2): now the thickness above it
+        let under = 0.6 * cloth.pos[0].z + 0.2 * cloth.pos[1].z + 0.2 * cloth.pos[2].z;
+        assert!(cloth.pos[3].z - under >= 0.004 - 1e-5, "{:?}", cloth.pos);
+        assert!(cloth.pos[0].z < 0.0);
+        // the filter only exchanges momentum
+        assert!((momentum(&cloth) - m0).length() < 1e-6);
+        assert!(cloth.vel[3].z - cloth.vel[0].z >= -1e-6);
+    }
+
+    #[test]
+    fn a_particle_that_crossed_a_triangle_goes_back_to_its_side() {
+        let mut cloth = two_layers(0.002);
+        cloth.triangles[0] = [0, 2, 1];
+        let p = SimParams {
+            self_thickness_m: 0.004,
+            ..SimParams::default()
+        };
+        let mut sc = SelfCollision::default();
+        sc.begin_frame(&cloth);
+        // particle 3 tunnels 3 mm below triangle 0 in one step
+        cloth.pos[3].z = -0.003;
+        let skip = vec![false; cloth.len()];
+        assert!(sc.after_step(&p, &cloth, &skip, true));
+        sc.pass(&p, &mut cloth, &skip);
+        assert!(cloth.pos[3].z > cloth.pos[0].z, "{:?}", cloth.pos);
+    }
+}
