@@ -87,6 +87,7 @@ pub const AREAS: &[(&str, AreaFn)] = &[
     ("bake", super::perf_bake::run),
     ("integrator", super::perf_integrator::run),
     ("drape", super::perf_drape::run),
+    ("self", super::perf_self::run),
 ];
 
 /// Runs the selected areas and returns every row.

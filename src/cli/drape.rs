@@ -134,6 +134,7 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
         diverged,
         kinetic_energy_j: sim.cloth.kinetic_energy(),
         guard: GuardInfo::from_totals(&sim.totals),
+        quality: report::quality(&sim.cloth, &params),
     };
     let json = serde_json::to_string_pretty(&r)?;
     match &a.report {

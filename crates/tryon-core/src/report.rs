@@ -251,4 +251,116 @@ pub struct DrapeReport {
     pub kinetic_energy_j: f64,
     /// What the divergence guard did.
     pub guard: GuardInfo,
+    /// Drape quality: self-intersections, overstretched edges, seams (flattened into the
+    /// report's top level).
+    #[serde(flatten)]
+    pub quality: Quality,
+}
+
+// ---- Drape quality (issue 16): self-intersections, overstretched edges, seams ----
+
+/// A stretch spring counts as overstretched above this strain (50 % over rest).
+pub const OVERSTRETCH_STRAIN: f32 = 0.5;
+
+/// The pattern's seams on the final cloth.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct SeamReport {
+    /// Seam pairs of the pattern (welded or not).
+    pub pairs: usize,
+    /// Of those, closed: welded into one particle or within `weld_distance_m`.
+    pub closed: usize,
+    /// Largest distance between the two particles of a pair, millimetres.
+    pub max_gap_mm: f64,
+}
+
+/// What the report judges a drape's quality by, measured exactly on the final cloth.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Quality {
+    /// Pairs of cloth triangles that share no particle and intersect (exact triangle–triangle
+    /// test, `cloth::self_collision::self_intersections`).
+    pub self_intersections: usize,
+    /// Stretch springs more than [`OVERSTRETCH_STRAIN`] over their rest length.
+    pub overstretched_edges: usize,
+    /// The pattern's seam pairs, measured whether they were welded or pulled shut.
+    pub seams: SeamReport,
+}
+
+/// The pattern's seam pairs (`cloth.pattern_seams`, followed through welds with
+/// `cloth.particle_of`) measured on `cloth`; a pair closer than `closed_m` counts as closed.
+pub fn seams(cloth: &Cloth, closed_m: f32) -> SeamReport {
+    let at = |i: u32| -> Option<glam::Vec3> {
+        let j = if cloth.particle_of.is_empty() {
+            i
+        } else {
+            *cloth.particle_of.get(i as usize)?
+        };
+        cloth.pos.get(j as usize).copied()
+    };
+    let mut r = SeamReport {
+        pairs: cloth.pattern_seams.len(),
+        ..SeamReport::default()
+    };
+    for &[a, b] in &cloth.pattern_seams {
+        let (Some(pa), Some(pb)) = (at(a), at(b)) else {
+            continue;
+        };
+        let d = pa.distance(pb);
+        if d <= closed_m {
+            r.closed += 1;
+        }
+        r.max_gap_mm = r.max_gap_mm.max(d as f64 * 1e3);
+    }
+    r
+}
+
+/// The quality figures of `cloth` under `params` (seams count closed within
+/// `weld_distance_m`).
+pub fn quality(cloth: &Cloth, params: &SimParams) -> Quality {
+    Quality {
+        self_intersections: crate::cloth::self_collision::self_intersections(cloth),
+        overstretched_edges: cloth
+            .stretch
+            .iter()
+            .filter(|s| {
+                let l = cloth.pos[s.i as usize].distance(cloth.pos[s.j as usize]);
+                l > (1.0 + OVERSTRETCH_STRAIN) * s.rest_m
+            })
+            .count(),
+        seams: seams(cloth, params.weld_distance_m),
+    }
+}
+
+#[cfg(test)]
+mod quality_tests {
+    use super::*;
+    use crate::garment::sew::weld_all_seams;
+    use glam::Vec3;
+
+    #[test]
+    fn welded_seams_still_count_and_an_open_one_shows_its_gap() {
+        // two triangles side by side, their facing edges sewn: (1,3) and (2,4), 5 cm apart
+        let pos = vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(1.05, 0.0, 0.0),
+            Vec3::new(1.05, 1.0, 0.0),
+            Vec3::new(2.0, 0.0, 0.0),
+        ];
+        let mut c = Cloth::from_mesh(pos, vec![[0, 1, 2], [3, 5, 4]], 0.1);
+        c.seams = vec![[1, 3], [2, 4]];
+        c.pattern_seams = c.seams.clone();
+        let p = SimParams::default();
+        let open = quality(&c, &p).seams;
+        assert_eq!((open.pairs, open.closed), (2, 0));
+        assert!((open.max_gap_mm - 50.0).abs() < 1e-3, "{open:?}");
+        // stretch one edge to 2x: overstretched
+        let mut s = c.clone();
+        s.pos[5].x = 3.05;
+        assert_eq!(quality(&s, &p).overstretched_edges, 2);
+        assert_eq!(weld_all_seams(&mut c), 2);
+        let welded = quality(&c, &p).seams;
+        assert_eq!((welded.pairs, welded.closed), (2, 2));
+        assert_eq!(welded.max_gap_mm, 0.0);
+    }
 }

@@ -1,0 +1,63 @@
+//! `tryon perf` area `self`: what cloth self-collision costs on the default t-shirt, the same
+//! drape run with the stage off and on, its share of the frame from the pipeline's own stage
+//! counters (`StageCounters::self_ms` against `accepted_ms`).
+
+use super::perf::{PerfConfig, PerfRow};
+use crate::bake::bake_cpu;
+use crate::params::SimParams;
+use crate::scene::{default_avatar_path, default_garment_path, GarmentSpec, Scene};
+use crate::sim::Simulation;
+use std::time::Instant;
+
+/// Drapes the bundled t-shirt on the bundled mannequin for one simulated second (quick: 10
+/// frames) with self-collision off, then on at the default thickness.
+pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
+    let defaults = SimParams::default();
+    let frames = if cfg.quick { 10 } else { 60 };
+    let mut rows = Vec::new();
+    for thickness in [0.0, defaults.self_thickness_m] {
+        let params = SimParams {
+            self_thickness_m: thickness,
+            ..defaults.clone()
+        };
+        let scene = Scene::load(
+            &default_avatar_path(),
+            "m",
+            &GarmentSpec::Pattern(default_garment_path()),
+            &params,
+        )?;
+        let maps = bake_cpu(&scene.body, params.epsilon_m, params.map_size)?;
+        let particles = scene.cloth.len();
+        let mut sim = Simulation::new(scene.cloth, maps, params.clone());
+        sim.weld = scene.weld;
+        let t0 = Instant::now();
+        for _ in 0..frames {
+            sim.step_frame();
+        }
+        let wall_s = t0.elapsed().as_secs_f64();
+        let st = sim.totals.stages;
+        let share = 100.0 * st.self_ms / st.accepted_ms().max(1e-9);
+        rows.push(PerfRow {
+            area: "self".into(),
+            case: format!("mannequin + tshirt, {particles} particles, {frames} frames"),
+            variant: if thickness > 0.0 {
+                format!("self-collision on, {} mm", thickness * 1e3)
+            } else {
+                "self-collision off".into()
+            },
+            threads: rayon::current_num_threads(),
+            items: frames as u64,
+            unit: "frame".into(),
+            median_s: wall_s,
+            reps: 1,
+            note: format!(
+                "self stage {:.1} ms = {share:.1} % of the stages' time; {} passes over {} steps, {} self-contacts",
+                st.self_ms,
+                st.self_passes,
+                sim.totals.steps,
+                st.self_contacts
+            ),
+        });
+    }
+    Ok(rows)
+}
