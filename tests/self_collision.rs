@@ -82,10 +82,12 @@ fn drape(self_thickness_m: f32, frames: usize) -> (Cloth, StageCounters, u64, us
 }
 
 const FRAMES: usize = 75;
+/// Self-collision thickness of the runs with it on, metres (half the spacing would be 10 mm).
+const THICKNESS_M: f32 = 0.003;
 
 #[test]
 fn a_sheet_folding_over_a_bar_does_not_pass_through_itself() {
-    let (on, stages, first, most) = drape(SimParams::default().self_thickness_m, FRAMES);
+    let (on, stages, first, most) = drape(THICKNESS_M, FRAMES);
     assert!(!on.has_nan());
     assert_eq!(first, 0, "a flat sheet has no self-contacts");
     assert!(stages.self_contacts > 0, "{stages:?}");
@@ -113,7 +115,7 @@ fn self_collision_gives_the_same_cloth_on_one_and_two_threads() {
             .num_threads(threads)
             .build()
             .unwrap()
-            .install(|| drape(SimParams::default().self_thickness_m, 40).0.pos)
+            .install(|| drape(THICKNESS_M, 40).0.pos)
     };
     assert_eq!(run(1), run(2));
 }

@@ -9,13 +9,16 @@ use crate::scene::{default_avatar_path, default_garment_path, GarmentSpec, Scene
 use crate::sim::Simulation;
 use std::time::Instant;
 
+/// Self-collision thickness measured, metres (3 mm at the default 1 cm spacing).
+pub const THICKNESS_M: f32 = 0.003;
+
 /// Drapes the bundled t-shirt on the bundled mannequin for one simulated second (quick: 10
-/// frames) with self-collision off, then on at the default thickness.
+/// frames) with self-collision off, then on at [`THICKNESS_M`].
 pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
     let defaults = SimParams::default();
     let frames = if cfg.quick { 10 } else { 60 };
     let mut rows = Vec::new();
-    for thickness in [0.0, defaults.self_thickness_m] {
+    for thickness in [0.0, THICKNESS_M] {
         let params = SimParams {
             self_thickness_m: thickness,
             ..defaults.clone()

@@ -142,7 +142,8 @@ pub struct SimParams {
     /// with the same friction and restitution. Default: true.
     pub ground: bool,
     /// Cloth self-collision: particles keep this far from the cloth's own triangles, metres;
-    /// 0 turns self-collision off (`cloth::self_collision`). Default: 0.003.
+    /// 0 turns self-collision off (`cloth::self_collision`). Default: 0 (off: on the default
+    /// t-shirt a 3 mm thickness costs 69 % of the frame, over the 30 % budget; BENCHMARKS.md).
     pub self_thickness_m: f32,
 }
 
@@ -173,7 +174,7 @@ impl Default for SimParams {
             xpbd_substeps: 20,
             sleep_speed_m_per_s: 0.005,
             ground: true,
-            self_thickness_m: 0.003,
+            self_thickness_m: 0.0,
         }
     }
 }
@@ -409,8 +410,8 @@ pub static SPECS: &[ParamSpec] = &[
         (1000.0, "mm"),
         Collision,
         "Cloth self-collision: particles keep this far from the cloth's own triangles (not the \
-         ones they belong to); 0 turns self-collision off. Keep it under about half the particle \
-         spacing."
+         ones they belong to); 0 turns self-collision off (the default, for its cost). 3 mm suits 1 cm \
+         spacing; keep it under about half the spacing."
     ),
     spec!(
         stretch_stiffness_n_per_m,
