@@ -7,7 +7,9 @@ mod compare;
 mod drape;
 mod inspect;
 mod mannequin;
+mod output;
 mod perf;
+mod progress;
 mod scene_args;
 mod stress;
 
@@ -16,10 +18,13 @@ pub use scene_args::SceneArgs;
 
 /// Interactive virtual try-on with image-space continuous cloth–body collision.
 #[derive(Debug, Parser)]
-#[command(name = "tryon", version, about, long_about = None)]
+#[command(name = "tryon", version, about, long_about = None, args_conflicts_with_subcommands = true)]
 pub struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    /// The viewer's options work without `view` too: `tryon --avatar A --garment G`.
+    #[command(flatten)]
+    view: ViewArgs,
 }
 
 #[derive(Debug, Subcommand)]
@@ -47,8 +52,11 @@ enum Command {
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
+    if !matches!(cli.command, None | Some(Command::View(_))) {
+        quiet_wayland_probe();
+    }
     match cli.command {
-        None => view(ViewArgs::default()),
+        None => view(cli.view),
         Some(Command::View(a)) => view(a),
         Some(Command::Drape(a)) => drape::run(a),
         Some(Command::Bake(a)) => bake::run(a),
@@ -62,6 +70,22 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
+/// Headless commands never need a Wayland compositor, but the GPU adapter probe (wgpu's EGL
+/// backend, through libwayland-client) prints "XDG_RUNTIME_DIR is invalid or not set" on
+/// every run where that variable is unset, successful or not. With `WAYLAND_DISPLAY` an
+/// absolute path libwayland tries only that socket, and a missing one fails silently. Called
+/// before any thread starts.
+fn quiet_wayland_probe() {
+    let runtime_dir_ok =
+        std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_absolute());
+    if !runtime_dir_ok
+        && std::env::var_os("WAYLAND_DISPLAY").is_none()
+        && std::env::var_os("WAYLAND_SOCKET").is_none()
+    {
+        std::env::set_var("WAYLAND_DISPLAY", "/nonexistent/tryon-headless-no-wayland");
+    }
+}
+
 /// Writes `text` and a newline to stdout; a closed pipe (`| head`) ends quietly, not in a panic.
 pub fn print_stdout(text: &str) -> anyhow::Result<()> {
     use std::io::Write;
@@ -72,7 +96,7 @@ pub fn print_stdout(text: &str) -> anyhow::Result<()> {
     }
 }
 
-/// Options of `tryon view`.
+/// Options of `tryon view` (also accepted without the subcommand).
 #[derive(Debug, Default, clap::Args)]
 struct ViewArgs {
     /// Avatar to open (.glb, .gltf, .obj); default: the last one used, else the bundled mannequin.

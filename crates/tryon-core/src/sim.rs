@@ -514,6 +514,12 @@ impl Simulation {
         self.pipeline.at_rest(&self.params)
     }
 
+    /// Wakes every sleeping particle: the caller moved or pinned particles by hand (the
+    /// viewer's grab and pins), which the sleep test cannot see.
+    pub fn wake(&mut self) {
+        self.sleep.wake_all();
+    }
+
     /// Particles asleep now.
     pub fn sleeping_particles(&self) -> usize {
         self.pipeline.state.sleep.sleeping

@@ -5,6 +5,7 @@
 
 pub mod layout;
 pub mod order;
+pub mod pd;
 pub mod self_collision;
 pub mod sheet;
 pub mod sleep;

@@ -83,7 +83,7 @@ pub struct XpbdSolver {
 }
 
 /// FNV-1a over 32-bit words.
-fn fingerprint(cloth: &Cloth) -> u64 {
+pub(super) fn fingerprint(cloth: &Cloth) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut eat = |w: u32| {
         h ^= w as u64;
@@ -336,9 +336,9 @@ pub fn inverse_masses(cloth: &Cloth, frozen: &[bool], out: &mut Vec<f32>) {
 pub fn predict(cloth: &mut Cloth, p: &SimParams, h_s: f32, gravity_scale: f32, frozen: &[bool]) {
     let g = Vec3::new(0.0, -p.gravity_m_per_s2 * gravity_scale, 0.0);
     let drag = p.air_drag_per_s;
-    for i in 0..cloth.len() {
+    for (i, &f) in frozen.iter().enumerate().take(cloth.len()) {
         cloth.prev[i] = cloth.pos[i];
-        if frozen[i] {
+        if f {
             cloth.vel[i] = Vec3::ZERO;
             continue;
         }
@@ -351,8 +351,8 @@ pub fn predict(cloth: &mut Cloth, p: &SimParams, h_s: f32, gravity_scale: f32, f
 /// Step 3: velocities from the solved positions, `v = (P - P') / h` (frozen: zero).
 pub fn update_velocities(cloth: &mut Cloth, h_s: f32, frozen: &[bool]) {
     let inv_h = 1.0 / h_s;
-    for i in 0..cloth.len() {
-        cloth.vel[i] = if frozen[i] {
+    for (i, &f) in frozen.iter().enumerate().take(cloth.len()) {
+        cloth.vel[i] = if f {
             Vec3::ZERO
         } else {
             (cloth.pos[i] - cloth.prev[i]) * inv_h

@@ -17,8 +17,8 @@ pub fn collide_ground(
     floor_y_m: f32,
 ) -> CollisionStats {
     let mut stats = CollisionStats::default();
-    for i in 0..c.pos.len() {
-        if skip[i] || c.pos[i].y >= floor_y_m {
+    for (i, &s) in skip.iter().enumerate().take(c.pos.len()) {
+        if s || c.pos[i].y >= floor_y_m {
             continue;
         }
         c.pos[i].y = floor_y_m;
