@@ -154,6 +154,10 @@ pub struct SimParams {
     /// A floor at the body's lowest point (its ε-offset soles) that the cloth collides with,
     /// with the same friction and restitution. Default: true.
     pub ground: bool,
+    /// Cloth self-collision: particles keep this far from the cloth's own triangles, metres;
+    /// 0 turns self-collision off (`cloth::self_collision`). Default: 0 (off: on the default
+    /// t-shirt a 3 mm thickness costs 69 % of the frame, over the 30 % budget; BENCHMARKS.md).
+    pub self_thickness_m: f32,
     /// Projective Dynamics steps per frame; only read when `integrator` is PD. Default: 1.
     pub pd_substeps: u32,
     /// Projective Dynamics local-global iterations per step at most (fewer once the iterate
@@ -188,6 +192,7 @@ impl Default for SimParams {
             xpbd_substeps: 20,
             sleep_speed_m_per_s: 0.005,
             ground: true,
+            self_thickness_m: 0.0,
             pd_substeps: 1,
             pd_iterations: 10,
         }
@@ -413,6 +418,20 @@ pub static SPECS: &[ParamSpec] = &[
         Collision,
         "Restitution coefficient of the collision response, Eq. (5): 0 stops the normal motion, \
          1 bounces it back whole."
+    ),
+    spec!(
+        self_thickness_m,
+        "self thickness",
+        None,
+        "m",
+        (0.0, 0.02),
+        (0.0, 0.01),
+        false,
+        (1000.0, "mm"),
+        Collision,
+        "Cloth self-collision: particles keep this far from the cloth's own triangles (not the \
+         ones they belong to); 0 turns self-collision off (the default, for its cost). 3 mm suits 1 cm \
+         spacing; keep it under about half the spacing."
     ),
     spec!(
         stretch_stiffness_n_per_m,
