@@ -114,7 +114,7 @@ fn self_collision_gives_the_same_cloth_on_one_and_two_threads() {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
-            .unwrap()
+            .expect("a rayon pool")
             .install(|| drape(THICKNESS_M, 40).0.pos)
     };
     assert_eq!(run(1), run(2));
