@@ -8,7 +8,7 @@
 
 use crate::cloth::sleep::SleepState;
 use crate::cloth::{step, Cloth, StepPlan};
-use crate::collide::{collide_particles, BodyMaps, CollisionStats};
+use crate::collide::{collide_particles, BodyMaps, CollisionStats, ContactParams, ParticleView};
 use crate::params::SimParams;
 use glam::Vec3;
 use std::sync::Arc;
@@ -155,15 +155,14 @@ impl BodyCollider for BodyMaps {
     fn collide(&self, p: &SimParams, c: &mut Cloth, skip: &[bool]) -> CollisionStats {
         collide_particles(
             self,
-            p.collision,
-            p.friction,
-            p.restitution,
-            p.slide,
-            &c.prev,
-            &mut c.pos,
-            &mut c.vel,
-            skip,
-            &mut c.in_contact,
+            &ContactParams::from(p),
+            ParticleView {
+                prev: &c.prev,
+                pos: &mut c.pos,
+                vel: &mut c.vel,
+                pinned: skip,
+                in_contact: &mut c.in_contact,
+            },
         )
     }
 
