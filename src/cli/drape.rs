@@ -25,6 +25,10 @@ pub struct DrapeArgs {
     /// Print progress every this many frames (0: quiet).
     #[arg(long, default_value_t = 0)]
     progress: u32,
+    /// Collide with the two depth maps only, even where the bake finds rays that cross the
+    /// body more than twice (layered maps are used there by default; issue 17).
+    #[arg(long)]
+    two_maps: bool,
     /// Export the draped garment (.glb or .obj, with normals and pattern UVs).
     #[arg(long)]
     export: Option<PathBuf>,
@@ -44,9 +48,31 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
         &params,
     )?;
     let t = Instant::now();
-    let maps = tryon::bake::bake_cpu(&scene.body, params.epsilon_m, params.map_size)?;
+    let layers = if a.two_maps {
+        None
+    } else {
+        Some(tryon::bake::bake_layered(
+            &scene.body,
+            params.epsilon_m,
+            params.map_size,
+        )?)
+    };
+    let maps = match &layers {
+        Some(l) => l.slabs[0].clone(),
+        None => tryon::bake::bake_cpu(&scene.body, params.epsilon_m, params.map_size)?,
+    };
     let bake_ms = t.elapsed().as_secs_f64() * 1e3;
+    if let Some(l) = &layers {
+        eprintln!(
+            "tryon: layered maps: {} layers, {} pixels with more than two crossings (max {} crossings){}",
+            l.stats.layers,
+            l.stats.multi_pixels,
+            l.stats.max_crossings,
+            if l.needs_layers() { "" } else { ": two maps suffice" }
+        );
+    }
     let mut sim = Simulation::new(scene.cloth, maps, params.clone());
+    sim.set_layers(layers.map(std::sync::Arc::new));
     sim.weld = scene.weld;
     let mut last = Default::default();
     let mut diverged = false;

@@ -410,6 +410,9 @@ pub struct Simulation {
     params: SimParams,
     /// The body maps the collision reads (shared with the viewer's lanes and pictures).
     maps: Arc<BodyMaps>,
+    /// Layered maps of the same body (issue 17), when the bake found rays that cross it more
+    /// than twice: the collision reads these instead of `maps` ([`Simulation::set_layers`]).
+    layers: Option<Arc<crate::bake::LayeredMaps>>,
     /// The cloth as it started, for [`Simulation::reset`].
     initial: Cloth,
     /// The frame pipeline.
@@ -437,6 +440,7 @@ impl Simulation {
             initial: cloth.clone(),
             pipeline: Pipeline::new(cloth, &params),
             maps: maps.into(),
+            layers: None,
             params,
         }
     }
@@ -475,7 +479,21 @@ impl Simulation {
     /// Swaps in freshly baked maps.
     pub fn set_maps(&mut self, maps: impl Into<Arc<BodyMaps>>) {
         self.maps = maps.into();
+        self.layers = None;
         self.pipeline.state.sleep.wake_all();
+    }
+
+    /// Makes the collision read layered maps of the same body (None: the two maps). Layers
+    /// that add nothing to the two maps ([`crate::bake::LayeredMaps::needs_layers`] false)
+    /// are dropped, so such a body runs exactly the two-map collision.
+    pub fn set_layers(&mut self, layers: Option<Arc<crate::bake::LayeredMaps>>) {
+        self.layers = layers.filter(|l| l.needs_layers());
+        self.pipeline.state.sleep.wake_all();
+    }
+
+    /// The layered maps the collision reads, if any.
+    pub fn layers(&self) -> Option<&crate::bake::LayeredMaps> {
+        self.layers.as_deref()
     }
 
     /// True when sleeping is on and every particle sleeps: the cloth is at rest and
@@ -507,9 +525,12 @@ impl Simulation {
     /// Simulates one frame (`frame_dt_s`) through the pipeline's stages under the divergence
     /// guard ([`guard`]). Never leaves NaN in the cloth.
     pub fn step_frame(&mut self) -> FrameStats {
-        let maps = self.maps.clone();
+        let collider: Arc<dyn BodyCollider + Send> = match &self.layers {
+            Some(l) => l.clone(),
+            None => self.maps.clone(),
+        };
         self.pipeline
-            .step_frame(&self.params, maps.as_ref(), &mut |_| {})
+            .step_frame(&self.params, collider.as_ref(), &mut |_| {})
     }
 }
 

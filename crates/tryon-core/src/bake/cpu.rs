@@ -52,7 +52,7 @@ pub fn body_frame(body: &TriMesh, epsilon_m: f32) -> BodyFrame {
 }
 
 /// Checks the inputs of a bake (shared by the optimised and the reference baker).
-fn validate(body: &TriMesh, epsilon_m: f32, map_size: u32) -> Result<(), BakeError> {
+pub(super) fn validate(body: &TriMesh, epsilon_m: f32, map_size: u32) -> Result<(), BakeError> {
     if map_size < MAP_SIZE_RANGE.0 || map_size > MAP_SIZE_RANGE.1 {
         return Err(BakeError::MapSize(map_size));
     }
@@ -202,14 +202,14 @@ struct Band {
 
 /// Edge function: twice the signed area of (a, b, p); > 0 when p is left of a→b (y up).
 #[inline]
-fn edge(a: Vec3, b: Vec3, px: f32, py: f32) -> f32 {
+pub(super) fn edge(a: Vec3, b: Vec3, px: f32, py: f32) -> f32 {
     (b.x - a.x) * (py - a.y) - (b.y - a.y) * (px - a.x)
 }
 
 /// Top-left rule for a counter-clockwise triangle in a y-up frame: left edges run downward,
 /// top edges are horizontal and run right-to-left.
 #[inline]
-fn is_top_left(a: Vec3, b: Vec3) -> bool {
+pub(super) fn is_top_left(a: Vec3, b: Vec3) -> bool {
     let d = b - a;
     d.y < 0.0 || (d.y == 0.0 && d.x < 0.0)
 }
@@ -217,7 +217,7 @@ fn is_top_left(a: Vec3, b: Vec3) -> bool {
 /// A triangle oriented counter-clockwise in image space, with `1 / (2 × area)`, or None when
 /// it is degenerate in this view (seen edge-on: it covers no pixel centre).
 #[inline]
-fn orient(v: [Vec3; 3], n: [Vec3; 3]) -> Option<([Vec3; 3], [Vec3; 3], f32)> {
+pub(super) fn orient(v: [Vec3; 3], n: [Vec3; 3]) -> Option<([Vec3; 3], [Vec3; 3], f32)> {
     let [a, mut b, mut c] = v;
     let [na, mut nb, mut nc] = n;
     let mut area = edge(a, b, c.x, c.y);

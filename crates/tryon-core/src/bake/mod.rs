@@ -4,5 +4,7 @@
 //! equivalence tests.
 
 pub mod cpu;
+pub mod layers;
 
 pub use cpu::{bake_cpu, body_frame, reference::bake_cpu_reference, BakeError};
+pub use layers::{bake_layered, LayeredMaps};
