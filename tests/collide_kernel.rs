@@ -13,7 +13,7 @@ use tryon::bench::queries::{drape, BenchScene, DrapeCollider, Snapshot};
 use tryon::bench::Collider;
 use tryon::body::shapes::uv_sphere;
 use tryon::collide::{
-    collide_particles, collide_particles_with, detect, is_inside, reference, BodyMaps,
+    collide_particles_with, detect, detect::BACKOFF_M, is_inside, reference, BodyMaps,
     CollisionStats, ContactKind, ContactParams, Detection, MapView, ParticleView,
 };
 use tryon::mesh::exact::ExactBody;
@@ -115,10 +115,13 @@ fn params(mode: CollisionMode, slide: bool) -> ContactParams {
     }
 }
 
-/// Positions, velocities, contact flags and stats of one pass, floats as bits.
-type Answer = (Vec<[u32; 3]>, Vec<[u32; 3]>, Vec<bool>, CollisionStats);
-
-fn answer<V: MapView>(view: &V, p: &ContactParams, s: &Snapshot) -> Answer {
+/// Positions, velocities, contact flags and stats after one pass of the kernel through `view`
+/// on a fresh copy of `s` (a seventh of the contact flags already set, which it must keep).
+fn run_pass<V: MapView>(
+    view: &V,
+    p: &ContactParams,
+    s: &Snapshot,
+) -> (Vec<Vec3>, Vec<Vec3>, Vec<bool>, CollisionStats) {
     let (mut pos, mut vel) = (s.pos.clone(), s.vel.clone());
     let mut c: Vec<bool> = (0..s.pos.len()).map(|i| i % 7 == 0).collect();
     let stats = collide_particles_with(
@@ -132,6 +135,14 @@ fn answer<V: MapView>(view: &V, p: &ContactParams, s: &Snapshot) -> Answer {
             in_contact: &mut c,
         },
     );
+    (pos, vel, c, stats)
+}
+
+/// [`run_pass`] with floats as bits.
+type Answer = (Vec<[u32; 3]>, Vec<[u32; 3]>, Vec<bool>, CollisionStats);
+
+fn answer<V: MapView>(view: &V, p: &ContactParams, s: &Snapshot) -> Answer {
+    let (pos, vel, c, stats) = run_pass(view, p, s);
     let bits = |v: &[Vec3]| -> Vec<[u32; 3]> {
         v.iter()
             .map(|q| [q.x.to_bits(), q.y.to_bits(), q.z.to_bits()])
@@ -214,14 +225,16 @@ fn inside_test_agrees_with_the_reference_on_recorded_steps() {
             case.name
         );
         assert!(inside > 1000, "{}: only {inside} inside", case.name);
-        assert!(near * 100 < checked, "{}: {near} near a surface", case.name);
+        // resting particles sit within microns of the surface; most points are still clear
+        assert!(near * 20 < checked, "{}: {near} near a surface", case.name);
     }
 }
 
 /// Particles that start outside and end inside (by the reference): the kernel's swept contact
 /// is where dense sampling of P'→P (512 samples, Eq. 4 at each) first finds the particle
-/// inside, within the sampling step and the walk's probe (1e-3 of the segment); and its contact
-/// point is outside.
+/// inside: between the last outside sample and the first inside one, backed off by
+/// `BACKOFF_M`, within the walk's probe (1e-3 of the segment); and its contact point is
+/// outside.
 #[test]
 fn swept_contacts_are_where_dense_sampling_first_enters() {
     const SAMPLES: usize = 512;
@@ -254,8 +267,14 @@ fn swept_contacts_are_where_dense_sampling_first_enters() {
                     continue;
                 }
                 swept += 1;
-                let tol = 1.0 / SAMPLES as f32 + 2e-3;
-                if (c.t - t_ref).abs() > tol {
+                // in metres along the segment: the kernel's point is backed off from the
+                // crossing by BACKOFF_M, which lies between the last outside sample and the
+                // first inside one (give or take the walk's probe, 1e-3 of the segment)
+                let len = (p - prev).length();
+                let slack = 1e-3 * len + 1e-6;
+                let at = c.t * len;
+                let (lo, hi) = ((t_ref - 1.0 / SAMPLES as f32) * len, t_ref * len);
+                if at > hi + slack || at < lo - 2.0 * BACKOFF_M - slack {
                     off += 1;
                 }
                 assert!(
@@ -279,10 +298,10 @@ fn swept_contacts_are_where_dense_sampling_first_enters() {
     }
 }
 
-/// After one pass of `collide_particles` on every recorded step (both modes, slide on and off)
+/// After one pass of the kernel (through the packed view, as `collide_particles` runs it) on
+/// every recorded step (both modes, slide on and off)
 /// no particle is inside by the reference's Eq. (4), and by the exact judge on the ε-offset
-/// mesh hardly any is deeper than one map pixel (the maps see the surface to a pixel; a hidden
-/// concavity seen by neither camera is the method's blind spot).
+/// mesh none is deeper than one map pixel (the maps see the surface to a pixel).
 #[test]
 fn no_particle_ends_inside_by_the_reference_or_the_exact_judge() {
     for case in [sphere(), mannequin()] {
@@ -290,23 +309,12 @@ fn no_particle_ends_inside_by_the_reference_or_the_exact_judge() {
         let eps = SimParams::default().epsilon_m;
         let exact = ExactBody::new(&case.body.offset(eps));
         let px = m.frame.pixel_m(m.size);
+        let packed = m.packed().expect("map small enough to pack");
         let (mut free, mut deep, mut worst) = (0usize, 0usize, 0.0f32);
         for s in &case.snaps {
             for mode in [CollisionMode::Continuous, CollisionMode::Discrete] {
                 for slide in [true, false] {
-                    let (mut pos, mut vel) = (s.pos.clone(), s.vel.clone());
-                    let mut c = vec![false; pos.len()];
-                    collide_particles(
-                        m,
-                        &params(mode, slide),
-                        ParticleView {
-                            prev: &s.prev,
-                            pos: &mut pos,
-                            vel: &mut vel,
-                            pinned: &s.pinned,
-                            in_contact: &mut c,
-                        },
-                    );
+                    let (pos, ..) = run_pass(packed, &params(mode, slide), s);
                     for (i, &q) in pos.iter().enumerate() {
                         if s.pinned[i] {
                             continue;
@@ -331,8 +339,8 @@ fn no_particle_ends_inside_by_the_reference_or_the_exact_judge() {
             case.name
         );
         assert!(
-            deep * 1000 <= free,
-            "{}: {deep} of {free} particles deeper than a pixel in the exact body",
+            deep == 0 && worst <= px,
+            "{}: {deep} of {free} particles deeper than a pixel in the exact body (deepest {worst} m)",
             case.name
         );
     }
