@@ -155,9 +155,15 @@ pub fn bake_layered(
                 // (the torso behind a hand) then stays in one slab across the silhouette of
                 // the part in front, instead of slab 0 jumping from the hand to the torso
                 // there (a bilinear ramp through the gap)
-                let longest = (0..iv.len())
-                    .max_by(|&a, &b| (iv[a].1.z - iv[a].0.z).total_cmp(&(iv[b].1.z - iv[b].0.z)))
-                    .unwrap_or(0);
+                // the nearest unless another is longer by a quarter: near-equal parts keep
+                // depth order, so neighbouring pixels do not alternate between them
+                let len = |k: usize| iv[k].1.z - iv[k].0.z;
+                let mut longest = 0;
+                for k in 1..iv.len() {
+                    if len(k) > 1.25 * len(longest) {
+                        longest = k;
+                    }
+                }
                 let main = iv.remove(longest);
                 iv.insert(0, main);
                 multi.push((i, iv));
