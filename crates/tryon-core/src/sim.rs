@@ -313,12 +313,7 @@ impl Pipeline {
     ) -> FrameStats {
         self.replan(params);
         let p = params;
-        let (substeps, h) = self.integrator.schedule(p, &self.plan, halvings);
-        let mut fs = FrameStats {
-            substeps,
-            dt_s: h,
-            ..Default::default()
-        };
+        let mut fs = FrameStats::default();
         let st = &mut self.state;
         let sleeping = p.sleep_speed_m_per_s > 0.0;
         if !st.cloth.pin_until_s.is_empty() && st.cloth.release_pins(st.time_s) > 0 {
@@ -341,8 +336,11 @@ impl Pipeline {
         fs.stages.sleep_ms += ms_since(t);
         let asleep = sleeping.then_some(&st.sleep.asleep[..]);
         let t = Instant::now();
-        self.integrator.begin_frame(&st.cloth, p, asleep);
+        self.integrator.begin_frame(&st.cloth, p, asleep, st.time_s);
         fs.stages.integrate_ms += ms_since(t);
+        let (substeps, h) = self.integrator.schedule(p, &self.plan, halvings);
+        fs.substeps = substeps;
+        fs.dt_s = h;
         let floor = if p.ground { body.floor_y_m() } else { None };
         let self_on = p.self_thickness_m > 0.0;
         if self_on {
@@ -358,6 +356,7 @@ impl Pipeline {
                 cloth: &mut st.cloth,
                 params: p,
                 plan: &self.plan,
+                time_s: time,
                 h_s: h,
                 gravity_scale: gravity_scale(p, time),
                 asleep,

@@ -13,6 +13,9 @@ pub struct StepInput<'a> {
     pub params: &'a SimParams,
     /// The step planner's facts about the cloth (explicit bound, damping, spring layout).
     pub plan: &'a StepPlan,
+    /// Simulated time at the start of this step, seconds (the pipeline's clock, which the
+    /// guard checkpoints: strategies read time from here, never from a clock of their own).
+    pub time_s: f64,
     /// This step's length, seconds.
     pub h_s: f32,
     /// Gravity ease-in factor, 0..1.
@@ -34,9 +37,18 @@ pub trait Integrator: Send {
     /// (each doubles the steps) applied.
     fn schedule(&self, p: &SimParams, plan: &StepPlan, halvings: u32) -> (u32, f32);
 
-    /// Called once a frame before the steps (caches that depend on the pinned/sleeping sets or
-    /// the topology are refreshed here).
-    fn begin_frame(&mut self, _cloth: &Cloth, _p: &SimParams, _asleep: Option<&[bool]>) {}
+    /// Called once a frame before [`Integrator::schedule`] and the steps, with the frame's
+    /// start time: caches that depend on the pinned/sleeping sets or the topology, and any
+    /// per-frame decision, are made here from the cloth and the clock, so that a rollback of
+    /// the pipeline's state also rolls back the strategy.
+    fn begin_frame(
+        &mut self,
+        _cloth: &Cloth,
+        _p: &SimParams,
+        _asleep: Option<&[bool]>,
+        _time_s: f64,
+    ) {
+    }
 
     /// One step of `input.h_s` seconds: saves P', moves the free particles to P, sets their
     /// velocities. Returns the solver iterations it ran (1 for a direct step).
@@ -125,7 +137,7 @@ impl Integrator for Xpbd {
         (n, p.frame_dt_s / n as f32)
     }
 
-    fn begin_frame(&mut self, cloth: &Cloth, p: &SimParams, asleep: Option<&[bool]>) {
+    fn begin_frame(&mut self, cloth: &Cloth, p: &SimParams, asleep: Option<&[bool]>, _t: f64) {
         let solver = match self.solver.take() {
             Some(s) if s.fits(cloth, p) => s,
             _ => xpbd::XpbdSolver::new(cloth, p),
@@ -139,7 +151,7 @@ impl Integrator for Xpbd {
 
     fn step(&mut self, s: StepInput<'_>) -> u32 {
         if self.frozen.len() != s.cloth.len() {
-            self.begin_frame(s.cloth, s.params, s.asleep);
+            self.begin_frame(s.cloth, s.params, s.asleep, s.time_s);
         }
         let Some(solver) = self.solver.as_mut() else {
             return 0;
@@ -154,16 +166,13 @@ impl Integrator for Xpbd {
 
 /// Projective Dynamics (`cloth::pd`): `pd_substeps` implicit-Euler steps a frame of up to
 /// `pd_iterations` local-global iterations on a prefactored sparse Cholesky, or the placement
-/// phase's small steps while sewn edges are torn ([`pd::placing`], decided at the end of each
-/// frame for the next). Sleeping particles take part in the solve and are put back where they
-/// were after it.
+/// phase's small steps while sewn edges are torn ([`pd::placing`], decided at the start of each
+/// frame from the cloth and the clock). Sleeping particles take part in the solve and are put
+/// back where they were after it.
 pub struct Pd {
     solver: Option<pd::PdSolver>,
     /// The frame's steps are placement steps.
     placing: bool,
-    /// Simulated time this strategy has stepped, seconds (the settling drag and the placement
-    /// phase's cap read it; the pipeline makes a new strategy on reset).
-    elapsed_s: f64,
     y: Vec<glam::Vec3>,
     x: Vec<glam::Vec3>,
 }
@@ -174,7 +183,6 @@ impl Pd {
         Pd {
             solver: None,
             placing: true,
-            elapsed_s: 0.0,
             y: Vec::new(),
             x: Vec::new(),
         }
@@ -190,6 +198,11 @@ impl Default for Pd {
 impl Integrator for Pd {
     fn kind(&self) -> IntegratorKind {
         IntegratorKind::Pd
+    }
+
+    fn begin_frame(&mut self, cloth: &Cloth, _p: &SimParams, _asleep: Option<&[bool]>, t: f64) {
+        // a garment starts being placed; later frames place while sewn edges are torn
+        self.placing = t <= 0.0 || pd::placing(cloth, t);
     }
 
     fn schedule(&self, p: &SimParams, _plan: &StepPlan, halvings: u32) -> (u32, f32) {
@@ -214,7 +227,7 @@ impl Integrator for Pd {
         };
         let solver = self.solver.insert(solver);
         let iterations = pd::steps_and_iterations(p, self.placing).1;
-        let drag = pd::settle_drag_per_s(self.elapsed_s);
+        let drag = pd::settle_drag_per_s(s.time_s);
         pd::predict(c, p, h, s.gravity_scale, drag, &mut self.y);
         self.x.clone_from(&self.y);
         let st = solver.solve(&mut self.x, &self.y, p, iterations);
@@ -224,10 +237,6 @@ impl Integrator for Pd {
                 c.pos[i] = c.prev[i];
                 c.vel[i] = glam::Vec3::ZERO;
             }
-        }
-        self.elapsed_s += h as f64;
-        if s.last {
-            self.placing = pd::placing(c, self.elapsed_s);
         }
         st.iterations
     }
