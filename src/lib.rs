@@ -16,3 +16,4 @@ pub use tryon_viewer::{app, gpu};
 
 pub mod bench;
 pub mod stress;
+pub mod write;

@@ -148,10 +148,9 @@ pub fn write(dir: &Path, rows: &[PerfRow]) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)
         .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
     let j = dir.join("perf.json");
-    std::fs::write(&j, serde_json::to_string_pretty(rows)?)
-        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", j.display()))?;
+    let json = serde_json::to_string_pretty(rows)?;
+    crate::write::write_via_temp(&j, |t| Ok(std::fs::write(t, &json)?))?;
     let m = dir.join("perf.md");
-    std::fs::write(&m, markdown(rows))
-        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", m.display()))?;
+    crate::write::write_via_temp(&m, |t| Ok(std::fs::write(t, markdown(rows))?))?;
     Ok(())
 }

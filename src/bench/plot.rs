@@ -284,9 +284,7 @@ pub fn render(plot: &Plot, path: &Path) -> anyhow::Result<()> {
         cv.text(lx + 30.0, ly, 12.0, &s.name, ink);
         ly += 20.0;
     }
-    cv.img
-        .save(path)
-        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))
+    crate::write::write_via_temp(path, |t| Ok(cv.img.save(t)?))
 }
 
 fn scene_rows<'a>(

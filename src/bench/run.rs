@@ -724,13 +724,11 @@ fn write_outputs(cfg: &BenchConfig, res: &BenchResults) -> anyhow::Result<()> {
         csv.push('\n');
     }
     let path = cfg.out.join("results.csv");
-    std::fs::write(&path, csv)
-        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+    crate::write::write_via_temp(&path, |t| Ok(std::fs::write(t, &csv)?))?;
     let plots = super::plot::write_plots(&cfg.out, res)?;
     let md = markdown(cfg, res, &plots);
     let path = cfg.out.join("results.md");
-    std::fs::write(&path, md)
-        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+    crate::write::write_via_temp(&path, |t| Ok(std::fs::write(t, &md)?))?;
     Ok(())
 }
 

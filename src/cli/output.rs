@@ -124,19 +124,10 @@ impl Outputs {
                 )
             })?;
         }
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        // the extension is kept last: writers that pick the format by it still see it
-        let ext = path
-            .extension()
-            .map(|e| format!(".{}", e.to_string_lossy()))
-            .unwrap_or_default();
         let tmp = if direct {
             path.to_path_buf()
         } else {
-            folder.join(format!(".{name}.{}.tmp{ext}", std::process::id()))
+            tryon::write::temp_path(path)
         };
         if !direct {
             // prove the folder writable now, not after the work
