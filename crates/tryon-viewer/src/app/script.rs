@@ -468,12 +468,13 @@ mod tests {
         .expect("parses");
         assert_eq!(s.steps.len(), 16, "{:?}", s.steps);
         assert_eq!(
-            s.steps[3],
+            s.steps[2],
             Step::Key(egui::Key::A, egui::Modifiers::COMMAND)
         );
-        assert_eq!(s.steps[4], Step::Type("256".into()));
-        assert_eq!(s.steps[10], Step::MouseDown(true));
-        assert_eq!(s.steps[11], Step::MouseUp);
+        assert_eq!(s.steps[3], Step::Type("256".into()));
+        // `click shift` is a shift-press and a release
+        assert_eq!(s.steps[9], Step::MouseDown(true));
+        assert_eq!(s.steps[10], Step::MouseUp);
         assert_eq!(
             s.steps[13],
             Step::Screenshot(PathBuf::from("/tmp/a.png"), true)
