@@ -166,13 +166,7 @@ impl BodyCollider for BodyMaps {
         collide_particles(
             self,
             &ContactParams::from(p),
-            ParticleView {
-                prev: &c.prev,
-                pos: &mut c.pos,
-                vel: &mut c.vel,
-                pinned: skip,
-                in_contact: &mut c.in_contact,
-            },
+            ParticleView::of_cloth(c, skip),
         )
     }
 

@@ -416,13 +416,7 @@ impl crate::sim::BodyCollider for LayeredMaps {
         LayeredMaps::collide(
             self,
             &ContactParams::from(p),
-            ParticleView {
-                prev: &c.prev,
-                pos: &mut c.pos,
-                vel: &mut c.vel,
-                pinned: skip,
-                in_contact: &mut c.in_contact,
-            },
+            ParticleView::of_cloth(c, skip),
         )
     }
 

@@ -214,3 +214,15 @@ impl Cloth {
         e
     }
 }
+
+/// Which side of its rest length a spring constraint acts on (the paper's one-sided springs),
+/// for the constraint solvers (`xpbd`, `pd`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum ConstraintKind {
+    /// Stretch spring: only when longer than rest.
+    Tension,
+    /// Bend spring: only when shorter than rest.
+    Compression,
+    /// Seam: zero rest length, always, with the force clamped.
+    Seam,
+}

@@ -70,16 +70,7 @@ const MIN_LEN_M: f32 = 1e-9;
 /// Marks an incident entry whose particle is the constraint's second end.
 const J_END: u32 = 1 << 31;
 
-/// Which side of its rest length a constraint acts on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Kind {
-    /// Stretch spring: only when longer than rest.
-    Tension,
-    /// Bend spring: only when shorter than rest.
-    Compression,
-    /// Seam: zero rest length, force clamped.
-    Seam,
-}
+use super::ConstraintKind as Kind;
 
 /// One spring as a PD constraint between particles `i` and `j`.
 #[derive(Debug, Clone, Copy)]

@@ -38,16 +38,7 @@ const PAR_CHUNK: usize = 2048;
 /// Shortest constraint length that still has a direction, metres.
 const MIN_LEN_M: f32 = 1e-9;
 
-/// Which side of its rest length a constraint acts on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Kind {
-    /// Stretch spring: only when longer than rest.
-    Tension,
-    /// Bend spring: only when shorter than rest.
-    Compression,
-    /// Seam: zero rest length, always, with the force clamped.
-    Seam,
-}
+use super::ConstraintKind as Kind;
 
 /// One distance constraint between particles `i` and `j`.
 #[derive(Debug, Clone, Copy)]

@@ -68,6 +68,19 @@ pub struct ParticleView<'a> {
     pub in_contact: &'a mut [bool],
 }
 
+impl<'a> ParticleView<'a> {
+    /// The view of a whole cloth, with `skip` (pinned or sleeping) left alone.
+    pub fn of_cloth(c: &'a mut crate::cloth::Cloth, skip: &'a [bool]) -> ParticleView<'a> {
+        ParticleView {
+            prev: &c.prev,
+            pos: &mut c.pos,
+            vel: &mut c.vel,
+            pinned: skip,
+            in_contact: &mut c.in_contact,
+        }
+    }
+}
+
 /// Counters of one collision pass.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct CollisionStats {
