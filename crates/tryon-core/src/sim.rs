@@ -537,8 +537,7 @@ impl Simulation {
 
     /// The current step plan (step size, substeps).
     pub fn plan(&mut self) -> &StepPlan {
-        let p = self.params.clone();
-        self.pipeline.replan(&p);
+        self.pipeline.replan(&self.params);
         &self.pipeline.plan
     }
 
@@ -553,12 +552,12 @@ impl Simulation {
     /// Simulates one frame (`frame_dt_s`) through the pipeline's stages under the divergence
     /// guard ([`guard`]). Never leaves NaN in the cloth.
     pub fn step_frame(&mut self) -> FrameStats {
-        let collider: Arc<dyn BodyCollider + Send> = match &self.layers {
-            Some(l) => l.clone(),
-            None => self.maps.clone(),
+        let collider: &dyn BodyCollider = match &self.layers {
+            Some(l) => l.as_ref(),
+            None => self.maps.as_ref(),
         };
         self.pipeline
-            .step_frame(&self.params, collider.as_ref(), &mut |_| {})
+            .step_frame(&self.params, collider, &mut |_| {})
     }
 }
 

@@ -556,11 +556,6 @@ pub struct Model {
     last_sample_at: Option<Instant>,
 }
 
-/// A handle on the same device and queue for a background job (wgpu handles are shared).
-fn gpu_handle(gpu: &Gpu) -> Gpu {
-    gpu.share()
-}
-
 impl Model {
     /// Starts the simulation thread and loading the avatar and garment (`avatar` / `garment`,
     /// else the last ones used, else the bundled mannequin and t-shirt) in the background. A
@@ -617,7 +612,7 @@ impl Model {
             pending_scene: None,
             worker,
             baker,
-            gpu: Arc::new(gpu_handle(gpu)),
+            gpu: Arc::new(gpu.share()),
             wake,
             last_frames: 0,
             last_scene_revision: u64::MAX,
