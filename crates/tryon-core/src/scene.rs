@@ -54,8 +54,14 @@ impl std::fmt::Display for GarmentSpec {
 /// The project root as built (where `assets/` and `garments/` live), falling back to the
 /// current directory when the binary runs elsewhere.
 pub fn data_root() -> PathBuf {
-    // this crate lives at `crates/tryon-core` in the workspace
-    let built = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    // this crate lives at `crates/tryon-core` in the workspace: two folders up, without `..`
+    // in the path (it shows in labels and saved scene files)
+    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let built = here
+        .parent()
+        .and_then(Path::parent)
+        .unwrap_or(here)
+        .to_path_buf();
     if built.join("assets").is_dir() {
         built
     } else {
