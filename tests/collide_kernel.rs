@@ -33,6 +33,10 @@ struct Case {
     body: TriMesh,
     maps: BodyMaps,
     snaps: Vec<Snapshot>,
+    /// The recorded steps lengthened to a large step's size: P' 1–6 cm from P in a
+    /// pseudo-random direction (steps into, through and past the body; the bounds by which the
+    /// kernel skips walks and slide samples decide on them).
+    long: Vec<Snapshot>,
 }
 
 fn record(
@@ -75,11 +79,36 @@ fn record(
             pinned: s.pinned.clone(),
         });
     }
+    let mut long = Vec::new();
+    let mut seed = 0x9e37_79b9u32;
+    let mut unit = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        seed as f32 / u32::MAX as f32
+    };
+    for s in &run.queries.snapshots {
+        let prev = s
+            .pos
+            .iter()
+            .map(|&q| {
+                let dir = Vec3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5).normalize_or(Vec3::Y);
+                q + dir * (0.01 + 0.05 * unit())
+            })
+            .collect();
+        long.push(Snapshot {
+            prev,
+            pos: s.pos.clone(),
+            vel: s.vel.clone(),
+            pinned: s.pinned.clone(),
+        });
+    }
     Case {
         name,
         body,
         maps,
         snaps,
+        long,
     }
 }
 
@@ -152,11 +181,13 @@ fn answer<V: MapView>(view: &V, p: &ContactParams, s: &Snapshot) -> Answer {
 }
 
 /// The packed view and the plain maps run the same kernel: bit-identical on every recorded
-/// step, both modes, slide on and off, 1 and 2 threads; and the data reach every branch.
+/// step and its lengthened copy, both modes, slide on and off, 1 and 2 threads (the packed
+/// view's floor bounds skip walks and slide samples, the plain maps have none: the skips must
+/// not change an answer); and the data reach every branch.
 fn check_views(case: &Case) {
     let packed = case.maps.packed().expect("map small enough to pack");
     let (mut contacts, mut degenerate) = (0, 0);
-    for s in &case.snaps {
+    for s in case.snaps.iter().chain(&case.long) {
         assert!(
             s.pos.len() > 2048,
             "too few particles to split over 2 threads"

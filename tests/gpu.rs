@@ -584,3 +584,211 @@ fn app_scripted_session_under_xvfb() {
     assert_eq!(s6["camera"]["yaw"], s4["camera"]["yaw"], "{s6}");
     assert!(s6["error"].is_null(), "{s6}");
 }
+
+/// The viewer paces the simulation to the wall clock, settles on demand, reports its
+/// real-time factor and the integrator's iterations, applies a fabric preset through the
+/// parameter table and the undo stack, and draws the garment colour: the real `tryon` binary
+/// under Xvfb, driven by a script (`settle`, `fabric`, `garment-colour`, `strain`).
+#[test]
+fn app_realtime_settle_fabric_colour_under_xvfb() {
+    use std::process::Command;
+    if !have_display_tools("the real-time app test") || test_gpu().is_none() {
+        return;
+    }
+    let (mut xvfb, display) = start_xvfb(2);
+    let tmp = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("app-realtime");
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).expect("tmp dir");
+    let t = |name: &str| tmp.join(name).display().to_string();
+    let script = format!(
+        "wait-jobs 120\ncamera front\nstate {s0}\nwait 3\nstate {s1}\n\
+         settle\nwait-rest 150\nwait 0.5\nstate {s2}\n\
+         fabric denim\nwait 0.3\nstate {s3}\nundo\nwait 0.3\nstate {s4}\n\
+         garment-colour 20 200 40\nwait 0.5\nscreenshot {green}\n\
+         strain on\nwait 0.5\nstate {s5}\nscreenshot {strain}\nquit\n",
+        s0 = t("s0.json"),
+        s1 = t("s1.json"),
+        s2 = t("s2.json"),
+        s3 = t("s3.json"),
+        s4 = t("s4.json"),
+        s5 = t("s5.json"),
+        green = t("green.png"),
+        strain = t("strain.png"),
+    );
+    std::fs::write(tmp.join("script.txt"), script).expect("write the script");
+    let out = Command::new(env!("CARGO_BIN_EXE_tryon"))
+        .args(["--garment", "sheet:900"])
+        .env("DISPLAY", &display)
+        .env_remove("WAYLAND_DISPLAY")
+        .env("XDG_CONFIG_HOME", &tmp)
+        .env("TRYON_SCRIPT", tmp.join("script.txt"))
+        .env("TRYON_EXIT_AFTER_S", "400")
+        .output()
+        .expect("start the viewer");
+    let _ = xvfb.kill();
+    let _ = xvfb.wait();
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "the viewer failed: {log}");
+    let (s0, s1) = (state(&tmp.join("s0.json")), state(&tmp.join("s1.json")));
+    assert!(s1["error"].is_null(), "{s1}");
+    // paced: never more simulated time than wall time passed (a slow machine simulates less)
+    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    let sim = f(&s1["time_s"]) - f(&s0["time_s"]);
+    let wall = f(&s1["wall_s"]) - f(&s0["wall_s"]);
+    let frame_s = f(&s1["params"]["frame_dt_s"]);
+    assert!(sim > 0.0, "nothing was simulated: {s0} {s1}");
+    assert!(
+        sim <= wall + 3.0 * frame_s,
+        "the simulation ran ahead of the wall clock: {sim} s simulated in {wall} s"
+    );
+    let rate = f(&s1["realtime_factor"]);
+    assert!(rate > 0.0 && rate <= 1.1, "real-time factor {rate}: {s1}");
+    assert!(s1["iterations"].as_u64().is_some_and(|i| i >= 1), "{s1}");
+    assert_eq!(s1["integrator"], s1["params"]["integrator"], "{s1}");
+    // Settle now ran until rest and said so
+    let s2 = state(&tmp.join("s2.json"));
+    assert_eq!(s2["at_rest"], true, "{s2}");
+    assert_eq!(s2["settled"]["rested"], true, "{s2}");
+    assert!(s2["settling"].is_null(), "{s2}");
+    // the fabric preset set its parameters (one undo step), and undo took them back
+    let s3 = state(&tmp.join("s3.json"));
+    assert_eq!(s3["fabric"], "denim", "{s3}");
+    let denim = tryon::params::FABRICS
+        .iter()
+        .find(|f| f.name == "denim")
+        .expect("denim");
+    let want = denim.apply(&serde_json::from_value(s2["params"].clone()).expect("params"));
+    assert_eq!(
+        serde_json::to_value(&want).expect("params JSON"),
+        s3["params"],
+        "{s3}"
+    );
+    assert_eq!(
+        s3["undo_redo"][0],
+        s2["undo_redo"][0].as_u64().unwrap_or(0) + 1
+    );
+    let s4 = state(&tmp.join("s4.json"));
+    assert_eq!(s4["params"], s2["params"], "undo: {s4}");
+    assert!(s4["fabric"].is_null(), "{s4}");
+    // the garment colour is drawn: green cloth where the default is blue and orange
+    let green = image::open(tmp.join("green.png"))
+        .expect("read the screenshot")
+        .to_rgba8();
+    let n = green
+        .pixels()
+        .filter(|p| p[1] as i32 > 2 * p[0] as i32 && p[1] as i32 > 2 * p[2] as i32)
+        .count();
+    assert!(n > 2000, "no green garment in the screenshot ({n} px)");
+    let s5 = state(&tmp.join("s5.json"));
+    assert_eq!(s5["render"]["strain"], true, "{s5}");
+    assert!(s5["strain"]["max"].as_f64().is_some(), "{s5}");
+}
+
+/// A real mouse drag on a cloth particle, from the X server (`xdotool` presses, moves and
+/// releases the button on the paused viewer's window): the cloth under the cursor follows the
+/// drag upwards, and stays there once let go (the simulation is paused).
+#[test]
+fn app_xdotool_drag_moves_the_cloth_under_xvfb() {
+    use std::process::Command;
+    if !have_display_tools("the xdotool drag test") || test_gpu().is_none() {
+        return;
+    }
+    if !have("xdotool") {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI is set but xdotool is not installed"
+        );
+        eprintln!("NOTICE: skipping the xdotool drag test: install xdotool");
+        return;
+    }
+    let (mut xvfb, display) = start_xvfb(3);
+    let tmp = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("app-xdotool");
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).expect("tmp dir");
+    let (s0, s1) = (tmp.join("s0.json"), tmp.join("s1.json"));
+    let particle = 465; // near the middle of sheet:900
+    let script = format!(
+        "wait-jobs 120\ncamera front\nwait 2\npause\nwait 0.5\nstate {} {particle}\n\
+         wait 12\nstate {} {particle}\nquit\n",
+        s0.display(),
+        s1.display()
+    );
+    std::fs::write(tmp.join("script.txt"), script).expect("write the script");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tryon"))
+        .args(["--garment", "sheet:900"])
+        .env("DISPLAY", &display)
+        .env_remove("WAYLAND_DISPLAY")
+        .env("XDG_CONFIG_HOME", &tmp)
+        .env("TRYON_SCRIPT", tmp.join("script.txt"))
+        .env("TRYON_EXIT_AFTER_S", "400")
+        .spawn()
+        .expect("start the viewer");
+    // wait for the first state file, then drag from the particle's place on screen
+    let t0 = std::time::Instant::now();
+    while !s0.exists() && t0.elapsed().as_secs() < 300 {
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let first = state(&s0);
+    let at = &first["positions"][0]["screen"];
+    let (x, y) = (
+        at[0].as_f64().expect("the particle is on screen") as i64,
+        at[1].as_f64().expect("the particle is on screen") as i64,
+    );
+    let xdo = |args: &[String]| {
+        let ok = Command::new("xdotool")
+            .args(args)
+            .env("DISPLAY", &display)
+            .status()
+            .is_ok_and(|s| s.success());
+        assert!(ok, "xdotool {args:?} failed");
+    };
+    let win = String::from_utf8_lossy(
+        &Command::new("xdotool")
+            .args(["search", "--sync", "--name", "tryon"])
+            .env("DISPLAY", &display)
+            .output()
+            .expect("xdotool search")
+            .stdout,
+    )
+    .lines()
+    .next()
+    .expect("the viewer's window")
+    .to_string();
+    let s = |v: i64| v.to_string();
+    xdo(&[
+        "mousemove".into(),
+        "--window".into(),
+        win.clone(),
+        s(x),
+        s(y),
+    ]);
+    std::thread::sleep(std::time::Duration::from_millis(400));
+    xdo(&["mousedown".into(), "1".into()]);
+    for k in 1..=12 {
+        std::thread::sleep(std::time::Duration::from_millis(150));
+        xdo(&[
+            "mousemove".into(),
+            "--window".into(),
+            win.clone(),
+            s(x),
+            s(y - 8 * k),
+        ]);
+    }
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    xdo(&["mouseup".into(), "1".into()]);
+    let status = child.wait().expect("viewer exit");
+    let _ = xvfb.kill();
+    let _ = xvfb.wait();
+    assert!(status.success(), "the viewer failed: {status}");
+    let last = state(&s1);
+    let (p0, p1) = (
+        vec3(&first["positions"][0]["position"]),
+        vec3(&last["positions"][0]["position"]),
+    );
+    assert!(
+        p1.y - p0.y > 0.03,
+        "the dragged particle did not move up: {p0} -> {p1}"
+    );
+    assert!(last["grab"].is_null(), "the button was released: {last}");
+}

@@ -13,7 +13,7 @@ use crate::collide::{
     collide_particles_with, is_inside, BodyMaps, CollisionStats, ContactParams, MapView,
     PackedMaps, ParticleView, Side,
 };
-use crate::params::{CollisionMode, SimParams};
+use crate::params::{CollisionMode, Integrator, SimParams};
 use glam::Vec3;
 use std::time::Instant;
 
@@ -347,6 +347,8 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
         &["ours", "human"]
     };
     let (frames, snapshots) = if cfg.quick { (3, 2) } else { (20, 6) };
+    // PD frames recorded from (after the 0.5 s placement phase) and how many
+    let (pd_from, pd_frames) = if cfg.quick { (33, 6) } else { (33, 60) };
     let mut rows = Vec::new();
     for scene in scenes.iter().filter(|s| wanted.contains(&s.name.as_str())) {
         let eps = scene.params.epsilon_m;
@@ -403,6 +405,64 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
             exact_particles,
             &params,
             &rec.queries.snapshots,
+        )?);
+        // the large steps of Projective Dynamics (one step a 1/60 s frame), recorded after its
+        // placement phase, while the garment still falls onto the body
+        let pd_scene = queries::BenchScene {
+            name: scene.name.clone(),
+            label: scene.label.clone(),
+            body: scene.body.clone(),
+            cloth: scene.cloth.clone(),
+            weld: scene.weld,
+            params: SimParams {
+                integrator: Integrator::Pd,
+                ..scene.params.clone()
+            },
+            paper: None,
+        };
+        let pd = queries::drape_recording_from(
+            &pd_scene,
+            &DrapeCollider::Plain(Collider::Image(&maps, CollisionMode::Continuous)),
+            pd_from + pd_frames,
+            pd_from,
+            snapshots,
+            &mut || {},
+        );
+        if pd.queries.snapshots.is_empty() {
+            anyhow::bail!("{}: the PD drape recorded no step", scene.name);
+        }
+        let mean_step_mm = {
+            let (sum, n) = pd
+                .queries
+                .snapshots
+                .iter()
+                .fold((0.0f64, 0usize), |acc, s| {
+                    let d: f64 = s
+                        .prev
+                        .iter()
+                        .zip(&s.pos)
+                        .map(|(a, b)| a.distance(*b) as f64)
+                        .sum();
+                    (acc.0 + d, acc.1 + s.pos.len())
+                });
+            1e3 * sum / n.max(1) as f64
+        };
+        rows.extend(measure_case(
+            cfg,
+            &format!(
+                "{} recorded PD steps (frames {}..{}, {} × {} particles, mean step {mean_step_mm:.1} mm, cloth order), map {map}",
+                scene.name,
+                pd_from,
+                pd_from + pd_frames,
+                pd.queries.snapshots.len(),
+                pd.queries.particles()
+            ),
+            &maps,
+            &packed,
+            &exact,
+            exact_particles,
+            &params,
+            &pd.queries.snapshots,
         )?);
     }
     if rows.is_empty() {

@@ -15,7 +15,7 @@ use crate::cloth::Cloth;
 use crate::collide::{response, CollisionStats, ContactParams, ParticleView};
 use crate::mesh::import::{load_mesh, Units};
 use crate::mesh::{Aabb, TriMesh};
-use crate::params::SimParams;
+use crate::params::{Integrator, SimParams};
 use crate::scene::{build_cloth, GarmentSpec};
 use crate::sim::{BodyCollider, Pipeline, WeldFn};
 use glam::Vec3;
@@ -360,6 +360,31 @@ pub fn drape(
     record_snapshots: usize,
     tick: &mut dyn FnMut(),
 ) -> DrapeRun {
+    drape_recording_from(scene, collider, frames, 0, record_snapshots, tick)
+}
+
+/// Steps a frame of `p`'s integrator outside its start-up phases, for spacing the recorded
+/// snapshots: the explicit bound's substeps, XPBD's or Projective Dynamics' steps per frame.
+fn steps_per_frame(cloth: &Cloth, p: &SimParams) -> u64 {
+    match p.integrator {
+        Integrator::ExplicitEuler => step::stable_step(cloth, p).substeps as u64,
+        Integrator::Xpbd => p.xpbd_substeps.max(1) as u64,
+        Integrator::Pd => crate::cloth::pd::steps_and_iterations(p, false).0 as u64,
+    }
+}
+
+/// [`drape`] recording only from frame `record_from_frame` on (the snapshots evenly spaced over
+/// the steps of frames `record_from_frame..frames`): a large-step integrator's first frames
+/// (Projective Dynamics' placement phase of small steps, gravity easing in) are not its
+/// typical step.
+pub fn drape_recording_from(
+    scene: &BenchScene,
+    collider: &DrapeCollider<'_>,
+    frames: u32,
+    record_from_frame: u32,
+    record_snapshots: usize,
+    tick: &mut dyn FnMut(),
+) -> DrapeRun {
     let p = SimParams {
         sleep_speed_m_per_s: 0.0,
         ..scene.params.clamped()
@@ -374,8 +399,8 @@ pub fn drape(
         },
         ..Default::default()
     };
-    let substeps = step::stable_step(&scene.cloth, &p).substeps;
-    let total_steps = frames as u64 * substeps as u64;
+    let total_steps =
+        frames.saturating_sub(record_from_frame) as u64 * steps_per_frame(&scene.cloth, &p);
     let every = if record_snapshots > 0 {
         (total_steps / record_snapshots as u64).max(1)
     } else {
@@ -383,7 +408,11 @@ pub fn drape(
     };
     let mut step_no = 0u64;
     let snapshots = &mut run.queries.snapshots;
+    let recording = std::cell::Cell::new(record_from_frame == 0);
     let mut record = |c: &Cloth| {
+        if !recording.get() {
+            return;
+        }
         if every != u64::MAX && step_no % every == every / 2 {
             snapshots.push(Snapshot {
                 prev: c.prev.clone(),
@@ -395,7 +424,8 @@ pub fn drape(
         step_no += 1;
     };
     let mut nan = false;
-    for _ in 0..frames {
+    for frame in 0..frames {
+        recording.set(frame >= record_from_frame);
         pipe.step_frame(&p, collider, &mut record);
         tick();
         if pipe.cloth.has_nan() || pipe.totals.stopped {

@@ -49,8 +49,8 @@ pub struct SceneArgs {
     /// Garment particle spacing in metres.
     #[arg(long, allow_negative_numbers = true)]
     pub spacing: Option<f32>,
-    /// Time integrator: explicit (symplectic Euler at the stability bound, the paper) or xpbd
-    /// (XPBD with small steps).
+    /// Time integrator: pd (Projective Dynamics, large implicit steps), explicit (symplectic
+    /// Euler at the stability bound, the paper's) or xpbd (XPBD with small steps).
     #[arg(long)]
     pub integrator: Option<Integrator>,
     /// XPBD substeps per frame (1..1000, default 20), one constraint iteration each.
@@ -59,6 +59,40 @@ pub struct SceneArgs {
     /// All parameters as a JSON file (the `params.all` object of a report); flags override it.
     #[arg(long)]
     pub params: Option<PathBuf>,
+    /// Any numeric parameter by its key, `KEY=VALUE` (repeatable; keys and ranges as in
+    /// docs/params.md), applied after `--params` and the flags above.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+/// Applies one `--set KEY=VALUE` through the parameter table: an unknown key or a value that is
+/// not a number in the key's range is an error naming both.
+fn apply_set(p: &mut SimParams, kv: &str) -> anyhow::Result<()> {
+    let Some((key, value)) = kv.split_once('=') else {
+        anyhow::bail!("--set {kv}: expected KEY=VALUE, for example --set friction=0.3");
+    };
+    let (key, value) = (key.trim(), value.trim());
+    let Some(spec) = tryon::params::spec(key) else {
+        let keys: Vec<&str> = tryon::params::SPECS.iter().map(|s| s.key).collect();
+        anyhow::bail!(
+            "--set {kv}: unknown parameter {key:?}; numeric parameters are: {}",
+            keys.join(", ")
+        );
+    };
+    let v: f64 = value
+        .parse()
+        .map_err(|_| anyhow::anyhow!("--set {kv}: {value:?} is not a number"))?;
+    if !spec.accepts(v) {
+        anyhow::bail!(
+            "--set {kv}: {key} must be {}in {} to {} {}",
+            if spec.integer { "a whole number " } else { "" },
+            spec.range.0,
+            spec.range.1,
+            spec.unit
+        );
+    }
+    (spec.set)(p, v);
+    Ok(())
 }
 
 impl SceneArgs {
@@ -96,6 +130,9 @@ impl SceneArgs {
         }
         if let Some(v) = self.xpbd_substeps {
             p.xpbd_substeps = v;
+        }
+        for kv in &self.set {
+            apply_set(&mut p, kv)?;
         }
         p.validate()?;
         Ok(p)

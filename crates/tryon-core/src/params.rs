@@ -194,7 +194,7 @@ impl Default for SimParams {
             ground: true,
             self_thickness_m: 0.0,
             pd_substeps: 1,
-            pd_iterations: 10,
+            pd_iterations: 5,
         }
     }
 }
@@ -733,6 +733,215 @@ pub fn markdown_table() -> String {
         ));
     }
     s
+}
+
+/// KES-FB1's tensile test stops at 500 gf/cm: that load per unit width in N/m
+/// (500 × 9.80665e-3 N / 0.01 m).
+pub const KES_MAX_TENSILE_N_PER_M: f64 = 490.3325;
+/// One KES-FB2 bending-rigidity unit, gf·cm²/cm, in N·m (9.80665e-3 N × 1e-4 m² / 1e-2 m).
+pub const GF_CM2_PER_CM_IN_N_M: f64 = 9.80665e-5;
+/// Spring constant per unit 2D tensile modulus of a lattice of equal springs on the edges of
+/// equilateral triangles: such a lattice has the 2D Young's modulus E = 2k/√3 (Ostoja-Starzewski,
+/// "Lattice models in micromechanics", Appl. Mech. Rev. 55(1), 2002, §2), so k = (√3/2)·E.
+pub const TRIANGLE_LATTICE_K_PER_E: f64 = 0.866_025_4;
+/// The bend springs (between the vertices opposite each edge, compression only) resist a fold
+/// of dihedral angle θ with a moment that grows as θ³, a fabric with B·θ/(hinge width): no
+/// constant matches both at every angle. Matching the two moments at a fold of 1 rad across one
+/// edge of an equilateral mesh of spacing h gives k_bend = 64/(3√3) · B / h² (this factor).
+pub const BEND_SPRING_PER_B_OVER_H2: f64 = 12.317_1;
+
+/// A fabric measured with the Kawabata Evaluation System (KES-FB), as published, and the
+/// model parameters derived from it ([`Fabric::apply`]). The viewer's fabric list; every value
+/// is the source's, the conversions are the constants above.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fabric {
+    /// Name in the viewer's list.
+    pub name: &'static str,
+    /// KES-FB1 EMT: extension at the 500 gf/cm maximum load, percent.
+    pub emt_pct: f64,
+    /// KES-FB2 B: bending rigidity per unit width, gf·cm²/cm.
+    pub bending_gf_cm2_per_cm: f64,
+    /// Areal density (fabric weight), g/m².
+    pub weight_g_per_m2: f64,
+    /// KES-FB4 MIU (mean friction coefficient against the standard probe), where the source
+    /// printed a usable one; None leaves the friction as it is.
+    pub miu: Option<f64>,
+    /// Where the numbers come from.
+    pub source: &'static str,
+}
+
+/// The fabric presets: published KES-FB measurements of a cotton single jersey, a denim and a
+/// silk twill (directional values are not split in these sources: the model is isotropic).
+pub static FABRICS: &[Fabric] = &[
+    Fabric {
+        name: "cotton jersey",
+        emt_pct: 9.365,
+        bending_gf_cm2_per_cm: 0.027,
+        weight_g_per_m2: 162.0,
+        miu: Some(0.208),
+        source: "100 % cotton single jersey, 162 g/m²: Narasimhan, Kanakaraj, Rajagopalan, \
+                 \"Virtual Fit Evaluation for Optimization of Garment Component's Parameters\", \
+                 Tekstil ve Mühendis 31(136), 269-276, 2024, Tables 1-2, fabric F1 \
+                 (doi:10.7216/teksmuh.1500589)",
+    },
+    Fabric {
+        name: "denim",
+        emt_pct: 5.515,
+        bending_gf_cm2_per_cm: 0.172,
+        weight_g_per_m2: 246.0,
+        miu: None,
+        source: "100 % cotton indigo denim, 246 g/m²: Kumari, Khurana, \"Regenerated \
+                 Cellulose-Based Denim Fabric for Tropical Regions: An Analytical Study on Making \
+                 Denim Comfortable\", Journal of Textiles 2016, 4614168, Tables 2 and 5, sample A \
+                 (doi:10.1155/2016/4614168); its printed MIU (1.765) is far outside KES's usual \
+                 0.1-0.4 and is not used",
+    },
+    Fabric {
+        name: "silk twill",
+        emt_pct: 11.29,
+        bending_gf_cm2_per_cm: 0.0428,
+        weight_g_per_m2: 180.0,
+        miu: None,
+        source: "100 % mulberry silk 2/1 twill, 180 g/m²: Singh, \"A Study on Comparative Hand \
+                 Behaviour of Fabrics Produced from Different Natural and Man-made Fibers\", \
+                 J. Fashion Technology & Textile Engineering 9(4), 1000202, 2021, Tables 1, 2 \
+                 and 5, fabric F2 (B printed 0.042 cN·cm²/cm = 0.0428 gf·cm²/cm); no MIU printed",
+    },
+];
+
+impl Fabric {
+    /// Stretch spring stiffness, N/m: the secant tensile modulus at KES's limit load,
+    /// E = 490.3 N/m / (EMT / 100), on the triangle lattice (k = (√3/2)·E).
+    pub fn stretch_stiffness_n_per_m(&self) -> f64 {
+        KES_MAX_TENSILE_N_PER_M / (self.emt_pct / 100.0) * TRIANGLE_LATTICE_K_PER_E
+    }
+
+    /// Bend spring stiffness, N/m, for particles `spacing_m` apart:
+    /// [`BEND_SPRING_PER_B_OVER_H2`] · B / h².
+    pub fn bend_stiffness_n_per_m(&self, spacing_m: f64) -> f64 {
+        BEND_SPRING_PER_B_OVER_H2 * self.bending_gf_cm2_per_cm * GF_CM2_PER_CM_IN_N_M
+            / spacing_m.max(1e-4).powi(2)
+    }
+
+    /// Areal density, kg/m².
+    pub fn density_kg_per_m2(&self) -> f64 {
+        self.weight_g_per_m2 * 1e-3
+    }
+
+    /// `p` with this fabric's stretch, bend, density and (where published) friction, set
+    /// through [`SPECS`] (each clamped to its range); everything else as it was. The bend
+    /// stiffness is for `p`'s particle spacing.
+    pub fn apply(&self, p: &SimParams) -> SimParams {
+        let mut out = p.clone();
+        let spacing = p.particle_spacing_m as f64;
+        let mut values = vec![
+            (
+                "stretch_stiffness_n_per_m",
+                self.stretch_stiffness_n_per_m(),
+            ),
+            (
+                "bend_stiffness_n_per_m",
+                self.bend_stiffness_n_per_m(spacing),
+            ),
+            ("density_kg_per_m2", self.density_kg_per_m2()),
+        ];
+        values.extend(self.miu.map(|m| ("friction", m)));
+        for (key, v) in values {
+            if let Some(s) = spec(key) {
+                (s.set)(&mut out, s.clamp(v));
+            }
+        }
+        out
+    }
+
+    /// The fabric whose parameters `p` holds (as [`Fabric::apply`] sets them), if any.
+    pub fn matching(p: &SimParams) -> Option<&'static Fabric> {
+        FABRICS.iter().find(|f| f.apply(p) == *p)
+    }
+}
+
+/// The fabric presets and what they become in the model, as Markdown (`docs/fabrics.md`).
+pub fn fabrics_markdown() -> String {
+    let mut s = String::from(
+        "| fabric | EMT (%) | B (gf·cm²/cm) | weight (g/m²) | MIU | stretch (N/m) | bend at 1 cm (N/m) | source |\n\
+         |---|---|---|---|---|---|---|---|\n",
+    );
+    for f in FABRICS {
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {:.0} | {:.3} | {} |\n",
+            f.name,
+            format_number(f.emt_pct),
+            format_number(f.bending_gf_cm2_per_cm),
+            format_number(f.weight_g_per_m2),
+            f.miu
+                .map(format_number)
+                .unwrap_or_else(|| "not published".into()),
+            f.stretch_stiffness_n_per_m(),
+            f.bend_stiffness_n_per_m(0.01),
+            f.source,
+        ));
+    }
+    s
+}
+
+#[cfg(test)]
+mod fabric_tests {
+    use super::*;
+
+    #[test]
+    fn fabrics_convert_by_the_documented_rules_and_apply_through_the_table() {
+        let denim = FABRICS.iter().find(|f| f.name == "denim").expect("denim");
+        // 490.3 N/m at 5.515 % is 8891 N/m; on the triangle lattice 7700 N/m
+        assert!((denim.stretch_stiffness_n_per_m() - 7699.6).abs() < 1.0);
+        // 0.172 gf·cm²/cm = 1.687e-5 N·m; × 12.32 / (0.01 m)² = 2.078 N/m
+        assert!((denim.bend_stiffness_n_per_m(0.01) - 2.078).abs() < 0.01);
+        let d = SimParams::default();
+        for f in FABRICS {
+            let p = f.apply(&d);
+            assert!(p.validate().is_ok(), "{}: {:?}", f.name, p.validate());
+            assert_eq!(Fabric::matching(&p).map(|m| m.name), Some(f.name));
+            assert_eq!(p.density_kg_per_m2, (f.weight_g_per_m2 * 1e-3) as f32);
+            assert_eq!(
+                p.map_size, d.map_size,
+                "{}: only the fabric's fields change",
+                f.name
+            );
+            match f.miu {
+                Some(m) => assert_eq!(p.friction, m as f32),
+                None => assert_eq!(p.friction, d.friction),
+            }
+        }
+        assert!(Fabric::matching(&d).is_none());
+        // the stiffer fabric is stiffer in the model too
+        let jersey = &FABRICS[0];
+        assert!(denim.stretch_stiffness_n_per_m() > jersey.stretch_stiffness_n_per_m());
+        assert!(denim.bend_stiffness_n_per_m(0.01) > jersey.bend_stiffness_n_per_m(0.01));
+    }
+
+    #[test]
+    fn docs_fabrics_md_is_the_table() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/fabrics.md");
+        let want = format!(
+            "# Fabric presets\n\nGenerated from `tryon_core::params::FABRICS` (the test \
+             `docs_fabrics_md_is_the_table` rewrites it with `TRYON_BLESS=1`). The viewer's \
+             *Fabric* list applies these through the parameter table and the undo stack.\n\n\
+             Conversions: stretch k = (√3/2) · 490.3 N/m / (EMT / 100) (KES-FB1's secant modulus \
+             at its 500 gf/cm limit load, on an equilateral spring lattice, whose 2D modulus is \
+             2k/√3); bend k = 12.32 · B / h² with B in N·m (1 gf·cm²/cm = 9.80665e-5 N·m) and h \
+             the particle spacing (the bend springs' θ³ moment matched to the fabric's B·θ at a \
+             1 rad fold); density = weight; friction = MIU where published (KES-FB4 measures it \
+             against a steel-wire probe, not skin, which gives higher values), else unchanged.\n\n{}",
+            fabrics_markdown()
+        );
+        if std::env::var_os("TRYON_BLESS").is_some() {
+            std::fs::write(&path, &want).expect("write docs/fabrics.md");
+        }
+        let have = std::fs::read_to_string(&path).unwrap_or_default();
+        assert_eq!(
+            have, want,
+            "docs/fabrics.md is stale: run with TRYON_BLESS=1"
+        );
+    }
 }
 
 #[cfg(test)]

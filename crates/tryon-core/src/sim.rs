@@ -566,9 +566,18 @@ impl Simulation {
 pub const REST_SPEED_M_PER_S: f32 = 0.02;
 /// Simulated seconds the cloth must stay still to be at rest.
 pub const REST_SECONDS: f64 = 1.0;
+/// A still frame may have this fraction of the particles (at least one) above
+/// [`REST_SPEED_M_PER_S`], none of them above [`REST_TWITCH_FACTOR`] times it: on the default
+/// t-shirt under Projective Dynamics single contact particles twitch by 0.3-3 mm once every
+/// second or so after everything else is still, and with "every particle" the drape reached
+/// rest 2 simulated seconds after the garment had visibly stopped.
+pub const REST_MOVING_FRACTION: f64 = 0.0005;
+/// See [`REST_MOVING_FRACTION`].
+pub const REST_TWITCH_FACTOR: f32 = 10.0;
 
-/// Decides when a cloth has come to rest: every particle moved less than
-/// [`REST_SPEED_M_PER_S`] × frame time per frame, for [`REST_SECONDS`] of simulated time.
+/// Decides when a cloth has come to rest: for [`REST_SECONDS`] of simulated time, every frame
+/// moved each particle less than [`REST_SPEED_M_PER_S`] × frame time, but for at most
+/// [`REST_MOVING_FRACTION`] of them, which moved less than [`REST_TWITCH_FACTOR`] times that.
 /// Displacement, not the velocity field, is what counts: a particle held at a contact can carry
 /// a velocity that the response cancels every step without ever moving.
 #[derive(Debug, Clone, Default)]
@@ -595,16 +604,19 @@ impl RestTracker {
             self.speed_m_per_s = f32::INFINITY;
             return false;
         }
-        let moved = self
-            .last
-            .iter()
-            .zip(pos)
-            .map(|(a, b)| a.distance_squared(*b))
-            .fold(0.0f32, f32::max)
-            .sqrt();
+        let still_m = REST_SPEED_M_PER_S * frame_dt_s.max(1e-9);
+        let (mut moved, mut moving) = (0.0f32, 0usize);
+        for (a, b) in self.last.iter().zip(pos) {
+            let d = a.distance(*b);
+            moved = moved.max(d);
+            moving += usize::from(d >= still_m);
+        }
         self.last.copy_from_slice(pos);
         self.speed_m_per_s = moved / frame_dt_s.max(1e-9);
-        if self.speed_m_per_s < REST_SPEED_M_PER_S {
+        let allowed = ((pos.len() as f64 * REST_MOVING_FRACTION) as usize).max(1);
+        let still = moving == 0
+            || (moving <= allowed && self.speed_m_per_s < REST_TWITCH_FACTOR * REST_SPEED_M_PER_S);
+        if still {
             self.still_s += frame_dt_s as f64;
         } else {
             self.still_s = 0.0;
@@ -615,5 +627,54 @@ impl RestTracker {
     /// True once the cloth has been still for [`REST_SECONDS`].
     pub fn at_rest(&self) -> bool {
         self.still_s >= REST_SECONDS
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Frames of `frame(k)` positions until the tracker says at rest, at most `max`.
+    fn frames_to_rest(n: usize, max: u32, mut frame: impl FnMut(u32, &mut [Vec3])) -> Option<u32> {
+        let dt = 1.0 / 60.0;
+        let mut t = RestTracker::default();
+        let mut pos = vec![Vec3::ZERO; n];
+        for k in 0..max {
+            frame(k, &mut pos);
+            if t.update(&pos, dt) {
+                return Some(k);
+            }
+        }
+        None
+    }
+
+    #[test]
+    fn a_still_cloth_rests_after_rest_seconds_and_a_moving_one_never() {
+        let still = frames_to_rest(10_000, 200, |_, _| {});
+        // the first frame only records; then REST_SECONDS of still frames
+        assert_eq!(still, Some(60));
+        let falling = frames_to_rest(10_000, 200, |_, p| p.iter_mut().for_each(|x| x.y -= 0.01));
+        assert_eq!(falling, None);
+    }
+
+    #[test]
+    fn a_few_twitching_particles_do_not_hold_off_rest_but_a_visible_move_does() {
+        // 3 of 10,000 particles move 1 mm every frame (3x the still threshold): at rest
+        let twitch = frames_to_rest(10_000, 200, |k, p| {
+            for x in &mut p[..3] {
+                x.x = if k % 2 == 0 { 0.0 } else { 0.001 };
+            }
+        });
+        assert_eq!(twitch, Some(60));
+        // one particle moving 1 cm a frame (30x the threshold) is a visible motion
+        let visible = frames_to_rest(10_000, 200, |k, p| p[0].x = 0.01 * k as f32);
+        assert_eq!(visible, None);
+        // a tenth of the cloth creeping at 1 mm a frame is not at rest
+        let creep = frames_to_rest(10_000, 200, |k, p| {
+            for x in &mut p[..1000] {
+                x.x = 0.001 * k as f32;
+            }
+        });
+        assert_eq!(creep, None);
     }
 }

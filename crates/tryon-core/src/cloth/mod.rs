@@ -3,6 +3,7 @@
 //! with the step chosen from the explicit stability bound; [`xpbd`] is the second integrator
 //! (XPBD with small steps) behind the same springs.
 
+pub mod factor;
 pub mod layout;
 pub mod order;
 pub mod pd;

@@ -14,12 +14,16 @@
 //!      (zero rest length, force clamped at `seam_max_force_n` like the explicit seam spring)
 //!      `p = d · max(0, 1 − f_max / (k |d|))`, so the force `w (d − p)` is `min(k|d|, f_max)`
 //!      along `d` exactly;
-//!    - global: `(M/h² + Σ_c w_c A_cᵀA_c) x = M y / h² + Σ_c w_c A_cᵀ p_c`, one matrix for the
-//!      three coordinates, prefactored once per topology and step with faer's sparse LLᵀ
-//!      (supernodal, AMD-ordered, serial: bit-identical whatever the thread count). It is
-//!      solved for the change `Δ = x_new − x` (right-hand side: the energy's negative gradient
-//!      at `x`) so that single precision, twice as fast as double, loses digits of the change
-//!      only, never of the position;
+//!    - global: `(M/h² + Σ_c w_c A_cᵀA_c) Δ = g(x)`, `g` the energy's negative gradient at
+//!      `x` (all constraints, bend springs included), one matrix for the three coordinates,
+//!      prefactored once per topology and step (faer's AMD ordering and supernodal LLᵀ, then
+//!      [`super::factor`]'s serial three-coordinate sweeps: bit-identical whatever the thread
+//!      count). The matrix leaves the bend springs out: their weight (1 N/m against 60 N/m
+//!      stretch) changes the iteration's convergence by little, and without their 2-ring
+//!      couplings the factor holds 0.49 M entries instead of 1.09 M on the default t-shirt, so
+//!      a solve reads half the memory (measured: 2.5 ms against 5-7 ms, loaded machine; strain
+//!      at rest unchanged or lower). Solving for the change `Δ = x_new − x` means single
+//!      precision loses digits of the change only, never of the position;
 //!    - Chebyshev acceleration of the iterates (Wang 2015) and an early exit once the largest
 //!      change of an iteration is under [`TOLERANCE_M`];
 //! 3. `v = (x − P') / h`, `P = x`;
@@ -29,17 +33,15 @@
 //! The matrix does not depend on which springs are active: a spring outside its active side
 //! projects onto its current length and so contributes no force at the fixed point. Implicit
 //! Euler damps on its own; the springs' explicit damping coefficients are not used. During the
-//! first [`SETTLE_S`] simulated seconds (the settling phase) an extra drag that fades linearly
-//! to zero settles the garment quickly; after that only `air_drag_per_s` acts, so the cloth at
+//! first [`SETTLE_S`] simulated seconds (the settling phase) an extra drag, held for
+//! [`SETTLE_HOLD_S`] and then fading linearly to zero, settles the garment quickly; after that only `air_drag_per_s` acts, so the cloth at
 //! rest answers a change as freely as without it. A garment still being placed (torn sewn
 //! edges) takes more, smaller steps ([`placing`]).
 
+use super::factor::Factor;
 use super::Cloth;
 use crate::params::SimParams;
-use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
 use faer::sparse::{SparseColMat, Triplet};
-use faer::{MatMut, Side};
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -51,14 +53,23 @@ pub const CHEBYSHEV_RHO: f64 = 0.9;
 const PIN_MASS_FACTOR: f64 = 1e6;
 /// Simulated seconds of the settling phase with extra drag (see the module docs).
 pub const SETTLE_S: f64 = 2.0;
-/// Extra drag at the start of the settling phase, per second (fades to zero at `SETTLE_S`).
-pub const SETTLE_DRAG_PER_S: f32 = 6.0;
+/// The settling drag holds its full value for this long, then fades linearly to zero at
+/// [`SETTLE_S`], seconds.
+pub const SETTLE_HOLD_S: f64 = 1.0;
+/// Extra drag of the settling phase at full strength, per second. Measured on the default
+/// t-shirt (1 × 5 iterations): 6/s fading from 0 reached rest after 4.3 s simulated, 12/s
+/// held for 1 s after 3.25 s, with the same strain (p99 0.39–0.40).
+pub const SETTLE_DRAG_PER_S: f32 = 12.0;
 /// A stretch spring longer than `1 +` this times its rest length is torn: it marks a garment
 /// still being placed (sewn seams pulled across the body), see [`placing`].
 pub const PLACEMENT_STRAIN: f32 = 1.0;
 /// The placement phase lasts while more than this fraction of the stretch springs is torn (a
 /// few edges caught on the body do not hold it).
-pub const PLACEMENT_TORN_FRACTION: f32 = 0.0;
+/// Measured on the default t-shirt (2.1 % torn at the start, under 0.03 % after 0.3 s):
+/// placing until none is torn (the whole 0.5 s) and until 0.03 % gave the same strain at rest
+/// (p99 0.41), 0.1 % a worse one (p99 0.47); 8 placement steps instead of 16, or none, left
+/// p99 above 1.
+pub const PLACEMENT_TORN_FRACTION: f32 = 0.0003;
 /// The placement phase ends after this many simulated seconds in any case.
 pub const PLACEMENT_MAX_S: f64 = 0.5;
 /// Steps per frame (one local-global iteration each) in the placement phase.
@@ -93,13 +104,13 @@ pub struct PdSolver {
     incident: Vec<u32>,
     /// `m_i / h²` (pinned: times [`PIN_MASS_FACTOR`]), kg/s².
     mass_h2: Vec<f32>,
-    llt: Llt<u32, f32>,
+    factor: Factor,
     /// What the factor was built for: topology fingerprint, pins, step, stiffnesses.
     key: (u64, u64, u32, [u32; 4]),
     /// Scratch: each constraint's `w (p − A x)`, newtons.
     wp: Vec<Vec3>,
-    /// Scratch: the right-hand side / the solved change, `n × 3` column-major.
-    rhs: Vec<f32>,
+    /// Scratch: the right-hand side / the solved change, newtons / metres.
+    rhs: Vec<Vec3>,
     /// Scratch: the two previous iterates (Chebyshev).
     prev_iter: Vec<Vec3>,
     prev_prev: Vec<Vec3>,
@@ -223,7 +234,9 @@ impl PdSolver {
                 .enumerate()
                 .map(|(i, &m)| (i as u32, i as u32, m)),
         );
-        for c in &cons {
+        // bend springs stay out of the matrix (see the module docs): they still act through
+        // the right-hand side, so the fixed point is the same
+        for c in cons.iter().filter(|c| !matches!(c.kind, Kind::Compression)) {
             let w = c.w as f64;
             entries.push((c.i, c.i, w));
             entries.push((c.j, c.j, w));
@@ -244,19 +257,16 @@ impl PdSolver {
             .collect();
         let a = SparseColMat::<u32, f32>::try_new_from_triplets(n, n, &triplets)
             .map_err(|e| format!("projective dynamics matrix: {e:?}"))?;
-        let symbolic = SymbolicLlt::try_new(a.symbolic(), Side::Lower)
-            .map_err(|e| format!("projective dynamics ordering: {e:?}"))?;
-        let llt = Llt::try_new_with_symbolic(symbolic, a.as_ref(), Side::Lower)
-            .map_err(|e| format!("projective dynamics factorisation: {e:?}"))?;
+        let factor = Factor::new(a.as_ref())?;
         Ok(PdSolver {
             wp: vec![Vec3::ZERO; cons.len()],
             cons,
             offsets,
             incident,
             mass_h2: mass_h2_f32,
-            llt,
+            factor,
             key: key_of(cloth, p, h_s),
-            rhs: vec![0.0; 3 * n],
+            rhs: vec![Vec3::ZERO; n],
             prev_iter: vec![Vec3::ZERO; n],
             prev_prev: vec![Vec3::ZERO; n],
         })
@@ -302,17 +312,13 @@ impl PdSolver {
     /// The right-hand side of the change, `M (y − x) / h² + Σ w Aᵀ (p − A x)` (the negative
     /// gradient of the step's energy at `x`), gathered per particle in a fixed order.
     fn gather(&mut self, x: &[Vec3], y: &[Vec3]) {
-        let n = y.len();
-        let (cx, rest) = self.rhs.split_at_mut(n);
-        let (cy, cz) = rest.split_at_mut(n);
         let (offsets, incident, wp, mass_h2) =
             (&self.offsets, &self.incident, &self.wp, &self.mass_h2);
-        cx.par_chunks_mut(CHUNK)
-            .zip(cy.par_chunks_mut(CHUNK))
-            .zip(cz.par_chunks_mut(CHUNK))
+        self.rhs
+            .par_chunks_mut(CHUNK)
             .enumerate()
-            .for_each(|(ci, ((cx, cy), cz))| {
-                for k in 0..cx.len() {
+            .for_each(|(ci, out)| {
+                for (k, o) in out.iter_mut().enumerate() {
                     let i = ci * CHUNK + k;
                     let mut b = mass_h2[i] * (y[i] - x[i]);
                     for &e in &incident[offsets[i] as usize..offsets[i + 1] as usize] {
@@ -323,7 +329,7 @@ impl PdSolver {
                             b -= q;
                         }
                     }
-                    (cx[k], cy[k], cz[k]) = (b.x, b.y, b.z);
+                    *o = b;
                 }
             });
     }
@@ -347,14 +353,7 @@ impl PdSolver {
         for k in 0..max_iterations.max(1) {
             self.local(x, p);
             self.gather(x, y);
-            // x and y on one thread, z on another: the split is fixed, so the arithmetic of each
-            // column is the same whatever the thread count
-            let (xy, z) = self.rhs.split_at_mut(2 * n);
-            let llt = &self.llt;
-            rayon::join(
-                || llt.solve_in_place(MatMut::from_column_major_slice_mut(xy, n, 2)),
-                || llt.solve_in_place(MatMut::from_column_major_slice_mut(z, n, 1)),
-            );
+            self.factor.solve_in_place(&mut self.rhs);
 
             // Chebyshev weights: ω₁ = 1, ω₂ = 2 / (2 − ρ²), ωₖ₊₁ = 4 / (4 − ρ² ωₖ)
             let rho2 = CHEBYSHEV_RHO * CHEBYSHEV_RHO;
@@ -363,20 +362,17 @@ impl PdSolver {
                 1 => 2.0 / (2.0 - rho2),
                 _ => 4.0 / (4.0 - rho2 * omega),
             };
-            let (sx, rest) = self.rhs.split_at(n);
-            let (sy, sz) = rest.split_at(n);
             self.prev_iter.copy_from_slice(x);
             let mut change = 0.0f32;
-            for i in 0..n {
-                let solved = x[i] + Vec3::new(sx[i], sy[i], sz[i]);
-                let older = self.prev_prev[i];
+            for ((xi, &d), &older) in x.iter_mut().zip(&self.rhs).zip(&self.prev_prev) {
+                let solved = *xi + d;
                 let next = if omega == 1.0 {
                     solved
                 } else {
                     older + (solved - older) * omega as f32
                 };
-                change = change.max(next.distance_squared(x[i]));
-                x[i] = next;
+                change = change.max(next.distance_squared(*xi));
+                *xi = next;
             }
             std::mem::swap(&mut self.prev_prev, &mut self.prev_iter);
             stats.iterations = k + 1;
@@ -451,10 +447,12 @@ pub fn steps_and_iterations(p: &SimParams, placing: bool) -> (u32, u32) {
 
 /// Extra drag of the settling phase at simulated time `t_s` (see the module docs), per second.
 pub fn settle_drag_per_s(t_s: f64) -> f32 {
-    if t_s >= SETTLE_S {
-        0.0
+    if t_s < SETTLE_HOLD_S {
+        SETTLE_DRAG_PER_S
+    } else if t_s < SETTLE_S {
+        SETTLE_DRAG_PER_S * ((SETTLE_S - t_s) / (SETTLE_S - SETTLE_HOLD_S)) as f32
     } else {
-        SETTLE_DRAG_PER_S * (1.0 - t_s / SETTLE_S) as f32
+        0.0
     }
 }
 

@@ -31,7 +31,7 @@
 
 use super::frame::Side;
 use super::maps::FAR;
-use super::view::{floor_i32, MapView};
+use super::view::{floor_i32, MapView, FLOOR_MARGIN};
 use crate::params::CollisionMode;
 use glam::{Vec2, Vec3};
 
@@ -192,9 +192,35 @@ fn walk_side<V: MapView + ?Sized>(
     let mut count = 0;
     // every cell of a clipped segment: at most |dx| + |dy| + 2 of them
     let max_cells = (d.x.abs() + d.y.abs()) as usize + 4;
+    // A pixel whose floor (`MapView::pixel_bounds`) lies behind the segment's depth there
+    // cannot hold a crossing (f < 0 at both ends and between); one whose ceiling lies in front
+    // of it has f >= 0 at both ends, a crossing at its entry exactly when the walk was not
+    // inside before it. Either is passed without reading the surface. The bounds hold within
+    // half a pixel of the pixel; the walk's points drift from its pixels by at most
+    // ~max_cells² · 2⁻²³ px (the border sums), under 0.13 px up to 1024 cells, so longer walks
+    // read every surface (and so does a walk with a non-finite end).
+    let use_bounds = max_cells <= 1024 && a.z.is_finite() && b.z.is_finite();
     for _ in 0..max_cells {
         let t_exit = tmx.min(tmy).min(t1);
-        if maps.depth_at(side, ix, iy) < FAR {
+        let (floor, ceiling) = maps.pixel_bounds(side, ix, iy);
+        let (z0, z1) = (z_at(t_enter), z_at(t_exit));
+        if floor >= FAR {
+            prev_inside = false;
+        } else if use_bounds && z0.max(z1) + FLOOR_MARGIN < floor {
+            // in front of the surface all through this pixel
+            prev_inside = false;
+        } else if use_bounds && z0.min(z1) - FLOOR_MARGIN > ceiling {
+            // behind it all through this pixel
+            if !prev_inside && count < MAX_CANDIDATES {
+                out[count] = Candidate {
+                    t: t_enter,
+                    px: ix,
+                    py: iy,
+                };
+                count += 1;
+            }
+            prev_inside = true;
+        } else {
             // f(t) = segment depth - surface depth, read in this pixel (bilinear inside it)
             let f = |t: f32| {
                 let q = a2 + d * t;
@@ -232,8 +258,6 @@ fn walk_side<V: MapView + ?Sized>(
                 }
             }
             prev_inside = f1 >= 0.0;
-        } else {
-            prev_inside = false;
         }
         if t_exit >= t1 {
             break;
@@ -506,9 +530,48 @@ fn may_pass_through<V: MapView + ?Sized>(maps: &V, prev: Vec3, p: Vec3) -> bool 
     prev.distance_squared(p) > min_len * min_len
 }
 
+/// True when the image-space segment `a → b` of `side` is in front of that map's surface
+/// everywhere (so no point of it is inside on that side), by the view's
+/// [`MapView::rect_floor`] over its pixel box: conservative, false when the view has no bound.
+/// Points between the ends are within rounding of the segment, well inside the box's one
+/// pixel of slack.
+#[inline]
+fn clear_on<V: MapView + ?Sized>(maps: &V, side: Side, a: Vec3, b: Vec3) -> bool {
+    if !(a.is_finite() && b.is_finite()) {
+        return false;
+    }
+    let (lo, hi) = (a.min(b), a.max(b));
+    let floor = maps.rect_floor(
+        side,
+        floor_i32(lo.x).saturating_sub(1),
+        floor_i32(lo.y).saturating_sub(1),
+        floor_i32(hi.x).saturating_add(1),
+        floor_i32(hi.y).saturating_add(1),
+    );
+    hi.z + FLOOR_MARGIN < floor
+}
+
+/// True when no point of the world segment `a → b` can be inside the body: it is clear of the
+/// surface on one of the maps (`clear_on`), so Eq. (4) fails on that side all along it. A
+/// cheap conservative test (a few tile bounds per side): false means "not known".
+#[inline]
+pub fn segment_outside<V: MapView + ?Sized>(maps: &V, a: Vec3, b: Vec3) -> bool {
+    let (f, n) = (maps.frame(), maps.size());
+    Side::BOTH.into_iter().any(|side| {
+        clear_on(
+            maps,
+            side,
+            f.to_side_image(a, side, n),
+            f.to_side_image(b, side, n),
+        )
+    })
+}
+
 /// The contact of a particle at `p` that is not inside, continuous mode: a step long enough to
 /// pass through a thin part that crosses into the body on both maps gets that contact (see
-/// `may_pass_through`); the segment must meet the body box.
+/// `may_pass_through`); the segment must meet the body box. A segment clear of the surface on
+/// one map ([`segment_outside`]) has no point inside, so no crossing qualifies and it is not
+/// walked: the walk's answer (None) without its cost, which would otherwise grow with the step.
 #[inline(always)]
 pub fn passing_contact<V: MapView + ?Sized>(maps: &V, prev: Vec3, p: Vec3) -> Option<Contact> {
     if !may_pass_through(maps, prev, p) {
@@ -516,6 +579,9 @@ pub fn passing_contact<V: MapView + ?Sized>(maps: &V, prev: Vec3, p: Vec3) -> Op
     }
     let f = maps.frame();
     if !(in_box(maps, p) || super::segment_meets_box(prev, p, &f.aabb())) {
+        return None;
+    }
+    if segment_outside(maps, prev, p) {
         return None;
     }
     swept_contact(maps, prev, p, false)

@@ -173,24 +173,32 @@ pub fn collide_particles_with<V: MapView>(
         let mut at = [view::CellAt::of(0.0, 0.0); CHUNK];
         let mut cell = [[maps::FAR; 4]; CHUNK];
         let mut inside = [false; CHUNK];
+        // the free particles in the body box, in order (outside it nothing is inside, and a
+        // particle far from the box reads no map)
+        let mut boxed = [0u16; CHUNK];
+        let mut in_box = 0;
         for i in 0..m {
+            boxed[in_box] = i as u16;
+            in_box += (!pinned[i] && detect::in_box(maps, pos[i])) as usize;
+        }
+        for &i in &boxed[..in_box] {
+            let i = i as usize;
             let p = pos[i];
             side[i] = Side::nearer(frame, p);
-            inside[i] = !pinned[i] && detect::in_box(maps, p);
             img[i] = frame.to_side_image(p, side[i], size);
             at[i] = view::CellAt::of(img[i].x, img[i].y);
         }
-        for i in 0..m {
+        for &i in &boxed[..in_box] {
+            let i = i as usize;
             cell[i] = maps.cell(side[i], at[i].x0, at[i].y0);
         }
         // the particles still in after the nearer side, in order
         let mut still = [0u16; CHUNK];
         let mut left = 0;
-        for i in 0..m {
-            let yes = inside[i]
-                && view::inside_in_cell(cell[i], &at[i], img[i], |x, y| {
-                    maps.depth_at(side[i], x, y)
-                });
+        for &i in &boxed[..in_box] {
+            let i = i as usize;
+            let yes =
+                view::inside_in_cell(cell[i], &at[i], img[i], |x, y| maps.depth_at(side[i], x, y));
             inside[i] = yes;
             still[left] = i as u16;
             left += yes as usize;

@@ -1,7 +1,7 @@
 //! Collision response, Eq. (5): the particle goes to the contact point; the tangential velocity
 //! is scaled by (1 - C_fric) and the normal velocity reflected by C_res.
 
-use super::detect::{bisect_out, is_inside, Contact, ContactKind};
+use super::detect::{bisect_out, is_inside, segment_outside, Contact, ContactKind};
 use super::view::MapView;
 use glam::Vec3;
 
@@ -75,6 +75,11 @@ pub fn slide<V: MapView + ?Sized>(
 fn crosses_body<V: MapView + ?Sized>(maps: &V, c: Vec3, q: Vec3, n: Vec3, px: f32) -> bool {
     let len = c.distance(q);
     if len <= 2.0 * px || px <= 0.0 {
+        return false;
+    }
+    // no sample of a slide clear of the surface on one map tests inside (a conservative
+    // bound, see `segment_outside`): the answer without the samples
+    if segment_outside(maps, c, q) {
         return false;
     }
     let samples = ((len / px).ceil() as usize).min(4096);

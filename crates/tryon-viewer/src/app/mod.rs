@@ -202,7 +202,9 @@ struct LaneView {
     targets: RenderTargets,
     tex_id: egui::TextureId,
     avatar_revision: u64,
-    snapshot_revision: u64,
+    /// The snapshot revision and the colouring (strain on, garment colour) of the cloth on the
+    /// GPU.
+    snapshot_revision: (u64, bool, Option<[u8; 3]>),
     /// What the texture holds now (camera, options, size); None: must render.
     drawn: Option<(
         crate::gpu::render::OrbitCamera,
@@ -233,7 +235,7 @@ impl LaneView {
             targets,
             tex_id,
             avatar_revision: u64::MAX,
-            snapshot_revision: u64::MAX,
+            snapshot_revision: (u64::MAX, false, None),
             drawn: None,
         })
     }
@@ -550,7 +552,12 @@ impl WindowState {
         let ui_ms = t_poll.elapsed().as_secs_f64() * 1e3 - poll_ms;
         let t_render = Instant::now();
         let ppp = out.pixels_per_point;
-        self.upload(ppp)?;
+        if let Err(e) = self.upload(ppp) {
+            // egui insists its texture changes are applied or cleared before they are dropped
+            let mut out = out;
+            out.textures_delta.clear();
+            return Err(e);
+        }
         let mut encoder = self
             .gpu
             .device
@@ -672,8 +679,9 @@ impl WindowState {
         }
         // a state file says what was there before the script's next command
         for (path, ids) in &actions.state {
-            let text = serde_json::to_string_pretty(&script::state_json(&self.model, ids))
-                .unwrap_or_default();
+            let text =
+                serde_json::to_string_pretty(&script::state_json(&self.model, &self.ui, ids))
+                    .unwrap_or_default();
             if let Err(e) = std::fs::write(path, text) {
                 self.model
                     .report(format!("script: cannot write {}: {e}", path.display()));
@@ -761,10 +769,14 @@ impl WindowState {
                 self.timing.avatar_uploads += 1;
                 l.drawn = None;
             }
-            let rev = revision.unwrap_or(u64::MAX - 1);
+            let r = &self.model.settings.render;
+            let rev = (revision.unwrap_or(u64::MAX - 1), r.strain, r.cloth_color);
             if l.snapshot_revision != rev {
                 l.snapshot_revision = rev;
-                let cloth = self.model.lanes().get(i).map(|c| ClothDraw {
+                let lane = self.model.lanes().get(i);
+                l.renderer
+                    .set_cloth_tints(lane.map(|c| cloth_tints(c, r)).unwrap_or_default());
+                let cloth = lane.map(|c| ClothDraw {
                     positions: &c.positions,
                     triangles: &c.triangles,
                     colliding: &c.in_contact,
@@ -1199,5 +1211,36 @@ impl ApplicationHandler<UserEvent> for App {
             Some(t) => ControlFlow::WaitUntil(t),
             None => ControlFlow::Wait,
         });
+    }
+}
+
+/// The cloth's per-vertex tints (sRGB, alpha = weight): the garment colour where one is chosen,
+/// blended towards red by the stretch strain when strain colouring is on (0 → the garment's
+/// colour, [`model::STRAIN_RED`] or more → red). Empty: no tint (the two-tone default).
+fn cloth_tints(lane: &worker::LaneSnapshot, r: &crate::gpu::render::RenderOptions) -> Vec<[u8; 4]> {
+    const RED: [f32; 3] = [230.0, 25.0, 20.0];
+    match (r.strain, r.cloth_color) {
+        (false, None) => Vec::new(),
+        (false, Some([cr, cg, cb])) => vec![[cr, cg, cb, 255]; lane.positions.len()],
+        (true, c) => (0..lane.positions.len())
+            .map(|i| {
+                let s = lane.strain.get(i).copied().unwrap_or(0.0);
+                let w = (s / model::STRAIN_RED).clamp(0.0, 1.0);
+                match c {
+                    // the garment colour, towards red
+                    Some(c) => {
+                        let m = |k: usize| (c[k] as f32 + (RED[k] - c[k] as f32) * w).round() as u8;
+                        [m(0), m(1), m(2), 255]
+                    }
+                    // red over the two-tone default, by the strain
+                    None => [
+                        RED[0] as u8,
+                        RED[1] as u8,
+                        RED[2] as u8,
+                        (w * 255.0).round() as u8,
+                    ],
+                }
+            })
+            .collect(),
     }
 }

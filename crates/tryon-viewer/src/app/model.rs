@@ -295,6 +295,9 @@ impl CameraPreset {
     }
 }
 
+/// Strain colouring: a stretch strain of this (length / rest − 1) or more is drawn full red.
+pub const STRAIN_RED: f32 = 0.5;
+
 /// Turntable speed, radians of yaw per second.
 pub const TURNTABLE_RAD_PER_S: f32 = 0.5;
 
@@ -311,6 +314,17 @@ pub enum Command {
     Pause,
     /// Simulate exactly one frame.
     Step,
+    /// *Settle now*: simulate as fast as the machine allows until the cloth is at rest.
+    Settle,
+    /// Stop a running *Settle now* (the simulation goes on at real time).
+    StopSettle,
+    /// The fabric preset `params::FABRICS[i]`: its stretch, bend, density and friction through
+    /// the parameter table (undoable, one step).
+    ApplyFabric(usize),
+    /// Colour the cloth by stretch strain (0 → garment colour, ≥ [`STRAIN_RED`] → red), or not.
+    StrainColours(bool),
+    /// The garment's colour (sRGB), or None for the two-tone front/back default.
+    GarmentColour(Option<[u8; 3]>),
     /// Back to the garment's starting pose (pins stay).
     Reset,
     /// New parameters from the sliders (re-bakes when ε or the map size change; re-meshes when
@@ -529,6 +543,8 @@ pub struct Model {
     pub screenshot: Option<Option<PathBuf>>,
     /// Wall time of the last redraw (input to present), ms; the shell sets it.
     pub redraw_ms: f64,
+    /// When the viewer started (scripts' state files time themselves from it).
+    pub started: Instant,
     /// Parameters before each undoable change, oldest first.
     undo: Vec<SimParams>,
     /// Undone parameters, most recent last.
@@ -553,6 +569,7 @@ pub struct Model {
     last_frames: u64,
     last_scene_revision: u64,
     last_message: Option<u64>,
+    last_settled: Option<u64>,
     last_sample_at: Option<Instant>,
 }
 
@@ -598,6 +615,7 @@ impl Model {
             grab: None,
             screenshot: None,
             redraw_ms: 0.0,
+            started: Instant::now(),
             undo: Vec::new(),
             redo: Vec::new(),
             last_edit: None,
@@ -617,6 +635,7 @@ impl Model {
             last_frames: 0,
             last_scene_revision: u64::MAX,
             last_message: None,
+            last_settled: None,
             last_sample_at: None,
             settings,
         };
@@ -661,6 +680,32 @@ impl Model {
             Command::Step => {
                 self.playing = false;
                 self.worker.send(WorkerCmd::Step);
+                Ok(())
+            }
+            Command::Settle => {
+                self.playing = true;
+                self.worker.send(WorkerCmd::Settle);
+                Ok(())
+            }
+            Command::StopSettle => {
+                self.worker.send(WorkerCmd::StopSettle);
+                Ok(())
+            }
+            Command::ApplyFabric(i) => match crate::params::FABRICS.get(i) {
+                Some(f) => {
+                    self.remember_params(false);
+                    self.set_params(f.apply(&self.settings.params));
+                    self.notify(format!("fabric: {}", f.name));
+                    Ok(())
+                }
+                None => Err(anyhow::anyhow!("no fabric preset number {i}")),
+            },
+            Command::StrainColours(on) => {
+                self.settings.render.strain = on;
+                Ok(())
+            }
+            Command::GarmentColour(c) => {
+                self.settings.render.cloth_color = c;
                 Ok(())
             }
             Command::Reset => {
@@ -805,6 +850,22 @@ impl Model {
                 self.last_message = Some(*n);
                 let msg = msg.clone();
                 self.report(msg);
+            }
+        }
+        if let Some((n, rested, p)) = snap.settled {
+            if self.last_settled != Some(n) {
+                self.last_settled = Some(n);
+                let how = if rested {
+                    "at rest"
+                } else {
+                    "settling stopped"
+                };
+                self.notify(format!(
+                    "{how} after {:.1} s simulated in {:.1} s wall ({:.1}× real time)",
+                    p.simulated_s,
+                    p.wall_s,
+                    p.simulated_s / p.wall_s.max(1e-9)
+                ));
             }
         }
         if snap.commands >= self.worker.sent() {

@@ -22,6 +22,10 @@
 //! camera front             # a camera preset (front, back, left, right, top)
 //! compare on|off | turntable on|off
 //! frame-all | pause | play | reset | undo | redo | reset-params
+//! settle | stop-settle     # Settle now (as fast as the machine allows until rest) / stop it
+//! fabric denim             # a fabric preset by name (params::FABRICS)
+//! strain on|off            # strain colouring
+//! garment-colour 200 60 70 | garment-colour off   # the garment's sRGB colour
 //! save-scene FILE | open-scene FILE
 //! screenshot FILE [window] # PNG of the 3D view (or of the whole window)
 //! state FILE [I J ...|all] # the viewer's state as JSON, with the positions of particles I, J
@@ -208,6 +212,30 @@ fn parse_line(line: &str) -> Result<Option<Step>, String> {
         "undo" => Step::Do(Command::Undo),
         "redo" => Step::Do(Command::Redo),
         "reset-params" => Step::Do(Command::ResetParams),
+        "settle" => Step::Do(Command::Settle),
+        "stop-settle" => Step::Do(Command::StopSettle),
+        "fabric" => Step::Do(Command::ApplyFabric(
+            crate::params::FABRICS
+                .iter()
+                .position(|f| f.name == rest)
+                .ok_or_else(|| {
+                    let names: Vec<&str> = crate::params::FABRICS.iter().map(|f| f.name).collect();
+                    format!("unknown fabric '{rest}': one of {names:?}")
+                })?,
+        )),
+        "strain" if rest == "on" || rest == "off" => Step::Do(Command::StrainColours(rest == "on")),
+        "garment-colour" | "garment-color" if rest == "off" => {
+            Step::Do(Command::GarmentColour(None))
+        }
+        "garment-colour" | "garment-color" => {
+            let mut c = [0u8; 3];
+            for (k, v) in c.iter_mut().enumerate() {
+                *v = args.next().and_then(|a| a.parse().ok()).ok_or_else(|| {
+                    format!("garment-colour needs three 0-255 values (component {k})")
+                })?;
+            }
+            Step::Do(Command::GarmentColour(Some(c)))
+        }
         "save-scene" => Step::Do(Command::SaveScene(path(rest)?)),
         "open-scene" => Step::Do(Command::OpenScene(path(rest)?)),
         "screenshot" => {
@@ -312,6 +340,7 @@ impl Script {
             self.waiting_since = None;
             self.next += 1;
             // input steps end the frame: egui sees one change per frame, as from a user
+            let was_press = matches!(step, Step::MouseDown(_));
             let end_frame = match step {
                 Step::Wait(_) | Step::WaitJobs(_) | Step::WaitRest(_) => false,
                 Step::Focus(name) => {
@@ -407,7 +436,10 @@ impl Script {
                 }
             };
             if end_frame {
-                self.settle = 1;
+                // a press followed by a release (a click) lets go on the very next frame, as a
+                // hand does: on a slow machine two frames can outlast egui's click duration
+                let click = was_press && self.steps.get(self.next) == Some(&Step::MouseUp);
+                self.settle = if click { 0 } else { 1 };
                 return a;
             }
         }
@@ -418,8 +450,10 @@ impl Script {
 /// `state FILE all`: every particle's position.
 const ALL_PARTICLES: usize = usize::MAX;
 
-/// The viewer's state as a script's `state` action writes it (JSON).
-pub fn state_json(model: &Model, ids: &[usize]) -> serde_json::Value {
+/// The viewer's state as a script's `state` action writes it (JSON); each listed particle
+/// with its world position (metres) and where it is in the window (`screen`, points from the
+/// window's top left, None when out of view).
+pub fn state_json(model: &Model, ui: &super::ui::UiState, ids: &[usize]) -> serde_json::Value {
     let lane = model.lanes().first();
     let all: Vec<usize>;
     let ids = if ids.contains(&ALL_PARTICLES) {
@@ -445,8 +479,20 @@ pub fn state_json(model: &Model, ids: &[usize]) -> serde_json::Value {
         "pins": model.pins.iter().collect::<Vec<_>>(),
         "pinned_in_simulation": lane.map(|l| l.pinned.iter().enumerate().filter(|(_, &p)| p).map(|(i, _)| i).collect::<Vec<_>>()),
         "grab": model.grab.map(|g| serde_json::json!({"particle": g.particle, "target": g.target.to_array(), "position": pos(g.particle)})),
-        "positions": ids.iter().map(|&i| serde_json::json!({"particle": i, "position": pos(i)})).collect::<Vec<_>>(),
+        "positions": ids.iter().map(|&i| serde_json::json!({"particle": i, "position": pos(i), "screen": super::ui::particle_screen_pos(model, ui, i).map(|p| [p.x, p.y])})).collect::<Vec<_>>(),
         "camera": {"yaw": c.yaw, "pitch": c.pitch, "distance": c.distance, "target": c.target.to_array()},
+        "time_s": lane.map(|l| l.time_s),
+        "integrator": lane.map(|l| l.integrator.name()),
+        "iterations": lane.map(|l| l.last_frame.stages.iterations),
+        "substeps": lane.map(|l| l.last_frame.substeps),
+        "strain": lane.map(|l| serde_json::json!({"mean": l.strain_mean, "max": l.strain_max})),
+        "realtime_factor": model.snapshot.as_ref().and_then(|s| s.realtime_factor),
+        "settling": model.snapshot.as_ref().and_then(|s| s.settle).map(|p| serde_json::json!({"simulated_s": p.simulated_s, "wall_s": p.wall_s})),
+        "settled": model.snapshot.as_ref().and_then(|s| s.settled).map(|(_, rested, p)| serde_json::json!({"rested": rested, "simulated_s": p.simulated_s, "wall_s": p.wall_s})),
+        "lanes": model.lanes().iter().map(|l| serde_json::json!({"mode": l.mode.name(), "time_s": l.time_s, "frames": l.frames})).collect::<Vec<_>>(),
+        "fabric": crate::params::Fabric::matching(&model.settings.params).map(|f| f.name),
+        "render": {"strain": model.settings.render.strain, "cloth_color": model.settings.render.cloth_color},
+        "wall_s": model.started.elapsed().as_secs_f64(),
         "undo_redo": model.undo_redo(),
         "error": model.error.as_ref().map(|e| e.0.clone()),
         "info": model.info.as_ref().map(|e| e.0.clone()),
@@ -479,6 +525,27 @@ mod tests {
             s.steps[13],
             Step::Screenshot(PathBuf::from("/tmp/a.png"), true)
         );
+        let s = Script::parse(
+            "settle\nstop-settle\nfabric denim\nstrain on\ngarment-colour 10 20 30\ngarment-colour off\n",
+        )
+        .expect("parses");
+        let denim = crate::params::FABRICS
+            .iter()
+            .position(|f| f.name == "denim")
+            .expect("denim");
+        assert_eq!(
+            s.steps,
+            vec![
+                Step::Do(Command::Settle),
+                Step::Do(Command::StopSettle),
+                Step::Do(Command::ApplyFabric(denim)),
+                Step::Do(Command::StrainColours(true)),
+                Step::Do(Command::GarmentColour(Some([10, 20, 30]))),
+                Step::Do(Command::GarmentColour(None)),
+            ]
+        );
+        let e = Script::parse("fabric tweed\n").expect_err("unknown fabric");
+        assert!(e.contains("tweed") && e.contains("denim"), "{e}");
         let e = Script::parse("wait 1\nfly away\n").expect_err("bad action");
         assert!(e.contains("line 2") && e.contains("fly"), "{e}");
         let e = Script::parse("key hyper+q\n").expect_err("bad key");

@@ -679,6 +679,20 @@ fn controls(ui: &mut egui::Ui, model: &Model, st: &mut UiState, cmds: &mut Vec<C
         {
             cmds.push(Command::Reset);
         }
+        let settling = model.snapshot.as_ref().is_some_and(|s| s.settle.is_some());
+        if settling {
+            if pressed(st, ui.button("Stop settling"), "Stop settling") {
+                cmds.push(Command::StopSettle);
+            }
+        } else {
+            let b = ui.button("Settle now").on_hover_text(
+                "simulate as fast as this machine allows until the cloth is at rest, then go on \
+                 at real time (the simulation is otherwise paced to the wall clock)",
+            );
+            if pressed(st, b, "Settle now") {
+                cmds.push(Command::Settle);
+            }
+        }
     });
     status_line(ui, model);
     let mut compare = model.settings.compare;
@@ -761,7 +775,13 @@ fn status_line(ui: &mut egui::Ui, model: &Model) {
     let n = lane.map(|l| l.positions.len()).unwrap_or(0);
     let asleep = lane.map(|l| l.asleep).unwrap_or(0);
     let at_rest = model.snapshot.as_ref().is_some_and(|s| s.at_rest);
-    let state = if !model.playing {
+    let settle = model.snapshot.as_ref().and_then(|s| s.settle);
+    let state = if let Some(p) = settle {
+        format!(
+            "settling fast: {:.1} s simulated in {:.1} s, {asleep} of {n} asleep",
+            p.simulated_s, p.wall_s
+        )
+    } else if !model.playing {
         "paused".to_string()
     } else if at_rest {
         "at rest: the simulation sleeps until something changes".to_string()
@@ -879,6 +899,7 @@ fn params_controls(ui: &mut egui::Ui, model: &Model, st: &mut UiState, cmds: &mu
     egui::CollapsingHeader::new("Cloth")
         .default_open(true)
         .show(ui, |ui| {
+            fabric_list(ui, model, cmds);
             group_sliders(ui, &mut p, ParamGroup::Meshing, &[]);
             group_sliders(ui, &mut p, ParamGroup::Cloth, &[]);
         });
@@ -913,6 +934,45 @@ fn params_controls(ui: &mut egui::Ui, model: &Model, st: &mut UiState, cmds: &mu
     if p != model.settings.params {
         cmds.push(Command::SetParams(p));
     }
+}
+
+/// The fabric presets (`params::FABRICS`): picking one sets stretch, bend, density and
+/// friction from its published measurements (one undo step); the list shows the fabric whose
+/// values the sliders hold, else "custom".
+fn fabric_list(ui: &mut egui::Ui, model: &Model, cmds: &mut Vec<Command>) {
+    let current = params::Fabric::matching(&model.settings.params);
+    ui.horizontal(|ui| {
+        ui.label("fabric").on_hover_text(
+            "a fabric preset from published Kawabata (KES-FB) measurements; see docs/fabrics.md \
+             for the sources and the conversion to this model's springs",
+        );
+        egui::ComboBox::from_id_salt("fabric preset")
+            .selected_text(current.map(|f| f.name).unwrap_or("custom"))
+            .show_ui(ui, |ui| {
+                for (i, f) in params::FABRICS.iter().enumerate() {
+                    let tip = format!(
+                        "stretch {:.0} N/m, bend {:.3} N/m at this spacing, {} g/m², friction {}\n\
+                         from EMT {} %, B {} gf·cm²/cm\n{}",
+                        f.stretch_stiffness_n_per_m(),
+                        f.bend_stiffness_n_per_m(model.settings.params.particle_spacing_m as f64),
+                        f.weight_g_per_m2,
+                        f.miu
+                            .map(|m| format!("{m} (KES MIU)"))
+                            .unwrap_or_else(|| "unchanged (not published)".into()),
+                        f.emt_pct,
+                        f.bending_gf_cm2_per_cm,
+                        f.source
+                    );
+                    if ui
+                        .selectable_label(current == Some(f), f.name)
+                        .on_hover_text(tip)
+                        .clicked()
+                    {
+                        cmds.push(Command::ApplyFabric(i));
+                    }
+                }
+            });
+    });
 }
 
 /// The map size in pixels: a text field that accepts pixels (snapped to a power of two, applied
@@ -997,9 +1057,40 @@ fn view_controls(ui: &mut egui::Ui, model: &Model, cmds: &mut Vec<Command>) {
                 ui.checkbox(&mut s.show_debug, "debug maps panel");
                 ui.checkbox(&mut s.show_stats, "stats panel");
             });
+            // these two have their own commands (scripts use them too)
+            s.render.strain = model.settings.render.strain;
+            s.render.cloth_color = model.settings.render.cloth_color;
             if s != model.settings {
                 cmds.push(Command::SetView(Box::new(s)));
             }
+            ui.horizontal_wrapped(|ui| {
+                let mut on = model.settings.render.strain;
+                if ui
+                    .checkbox(&mut on, "strain colours")
+                    .on_hover_text(format!(
+                        "colour the cloth by the stretch strain (length / rest − 1) of each \
+                         particle's springs: 0 is the garment colour, {:.0} % or more red",
+                        super::model::STRAIN_RED * 100.0
+                    ))
+                    .changed()
+                {
+                    cmds.push(Command::StrainColours(on));
+                }
+                let mut custom = model.settings.render.cloth_color.is_some();
+                if ui
+                    .checkbox(&mut custom, "garment colour")
+                    .on_hover_text("one colour for the garment; off: blue outside, orange inside")
+                    .changed()
+                {
+                    cmds.push(Command::GarmentColour(custom.then_some([200, 60, 70])));
+                }
+                if let Some(c) = model.settings.render.cloth_color {
+                    let mut c = c;
+                    if ui.color_edit_button_srgb(&mut c).changed() {
+                        cmds.push(Command::GarmentColour(Some(c)));
+                    }
+                }
+            });
             ui.horizontal_wrapped(|ui| {
                 for p in CameraPreset::ALL {
                     if ui.button(p.name()).clicked() {
@@ -1306,10 +1397,30 @@ fn stats(ui: &mut egui::Ui, model: &Model, st: &UiState) {
                 header(ui, "sim frame", "wall time between two simulated frames");
                 ui.label(format!("{:.0} ms wall", last.frame_ms));
                 ui.end_row();
+                header(
+                    ui,
+                    "real time",
+                    "real-time factor: simulated seconds per wall second over the last 2 s. The \
+                     simulation is paced to the wall clock (1.00×) when the machine keeps up; \
+                     below 1 it cannot; above 1 during Settle now",
+                );
+                let snap = model.snapshot.as_ref();
+                ui.label(match snap.and_then(|s| s.realtime_factor) {
+                    Some(f) if snap.is_some_and(|s| s.settle.is_some()) => {
+                        format!("{f:.2}× (settling)")
+                    }
+                    Some(f) if f < 0.95 => format!("{f:.2}× (cannot keep up)"),
+                    Some(f) => format!("{f:.2}×"),
+                    None => "–".into(),
+                });
+                header(ui, "integrator", "the time integrator stepping the cloth, and its steps per frame");
+                let l0 = model.lanes().first();
+                ui.label(l0.map(|l| format!("{} × {} steps", l.integrator.name(), l.last_frame.substeps)).unwrap_or_else(|| "–".into()));
+                ui.end_row();
             });
             ui.separator();
             egui::Grid::new("lane grid")
-                .num_columns(8)
+                .num_columns(10)
                 .striped(true)
                 .show(ui, |ui| {
                     for (h, tip) in [
@@ -1320,6 +1431,8 @@ fn stats(ui: &mut egui::Ui, model: &Model, st: &UiState) {
                         ("penetrating", "particles inside the body mesh by the exact winding-number test (refreshed about once a second)"),
                         ("contact std", "standard deviation of the distance to the body over particles within 2ε: small is a smooth drape"),
                         ("ms/step", "wall milliseconds per integration step (collision + cloth)"),
+                        ("iter/frame", "integrator iterations in the last frame (the solver's iterations summed over its steps; 1 per step for explicit Euler)"),
+                        ("strain mean / max", "positive edge strain (length / rest − 1) of the stretch springs in the last frame"),
                         ("max speed", "fastest particle, metres per second"),
                     ] {
                         header(ui, h, tip);
@@ -1340,6 +1453,8 @@ fn stats(ui: &mut egui::Ui, model: &Model, st: &UiState) {
                                 .unwrap_or_else(|| "…".into()),
                         );
                         ui.label(format!("{:.2}", l.ms_per_step));
+                        ui.label(format!("{}", l.last_frame.stages.iterations));
+                        ui.label(format!("{:.3} / {:.3}", l.strain_mean, l.strain_max));
                         ui.label(format!("{:.3} m/s", l.max_speed));
                         ui.end_row();
                     }

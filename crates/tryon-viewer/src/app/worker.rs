@@ -6,13 +6,22 @@
 //! [`REST_SPEED_M_PER_S`] for [`REST_SECONDS`] of simulated time) the thread blocks on the
 //! channel, so an idle viewer uses no CPU. Exact accuracy figures ([`report::measure`]) are
 //! refreshed about once a second of wall time, and once more when the cloth comes to rest.
+//!
+//! Pacing: while playing, a frame of `frame_dt_s` simulated seconds is started every
+//! `frame_dt_s` of wall time, so a garment falls at the speed it would (both lanes of
+//! comparison mode step in lockstep, so both are paced). A machine that cannot keep up runs
+//! frames back to back and drops the lag rather than racing to catch up. *Settle now*
+//! ([`WorkerCmd::Settle`]) lifts the pacing until the cloth is at rest (or
+//! [`SETTLE_MAX_SIMULATED_S`] have been simulated), publishing progress every
+//! [`SETTLE_PUBLISH_EVERY`]. The published real-time factor is simulated seconds per wall
+//! second over the last [`RATE_WINDOW`].
 
 use super::model::Grab;
 use crate::cloth::Cloth;
 use crate::collide::maps::BodyMaps;
 use crate::mesh::exact::ExactBody;
 use crate::mesh::TriMesh;
-use crate::params::{CollisionMode, SimParams};
+use crate::params::{CollisionMode, Integrator, SimParams};
 use crate::report::{self, Accuracy};
 use crate::sim::{FrameStats, RestTracker, Simulation, WeldFn};
 #[cfg(doc)]
@@ -24,8 +33,16 @@ use std::time::{Duration, Instant};
 
 /// Wall time between exact accuracy measurements while simulating.
 pub const MEASURE_EVERY: Duration = Duration::from_secs(1);
-/// The worker never simulates faster than this many frames per wall-clock second.
-pub const MAX_FRAMES_PER_S: f64 = 60.0;
+/// A paced simulation that falls further behind the wall clock than this drops the lag (it
+/// runs as fast as it can, and never races to catch up).
+pub const MAX_LAG: Duration = Duration::from_millis(250);
+/// *Settle now* stops after this much simulated time if the cloth has not come to rest.
+pub const SETTLE_MAX_SIMULATED_S: f64 = 60.0;
+/// While settling, a snapshot is published at most this often (copying the cloth for the UI
+/// every frame would slow the settling down).
+pub const SETTLE_PUBLISH_EVERY: Duration = Duration::from_millis(100);
+/// The real-time factor is measured over this much wall time.
+pub const RATE_WINDOW: Duration = Duration::from_secs(2);
 /// The grab's spring: the held particle closes this fraction of its distance to the cursor
 /// per second (`1 - exp(-rate t)`), about 95 % in a tenth of a second.
 pub const GRAB_RATE_PER_S: f32 = 30.0;
@@ -65,6 +82,10 @@ pub enum WorkerCmd {
     Pause,
     /// Simulate exactly one frame, then pause.
     Step,
+    /// Simulate as fast as the machine allows until the cloth is at rest (then paced again).
+    Settle,
+    /// Stop a running *Settle now* (pacing resumes).
+    StopSettle,
     /// Back to the starting cloth.
     Reset,
     /// End the thread.
@@ -104,6 +125,24 @@ pub struct LaneSnapshot {
     pub pinned: Vec<bool>,
     /// Particles asleep at the end of the last frame.
     pub asleep: usize,
+    /// The integrator stepping this lane.
+    pub integrator: Integrator,
+    /// Per particle: the largest positive edge strain (length / rest − 1, as in
+    /// [`report::strain`]) of the stretch springs it belongs to, in the last frame.
+    pub strain: Vec<f32>,
+    /// Mean and largest positive edge strain over the stretch springs in the last frame.
+    pub strain_mean: f32,
+    /// Largest positive edge strain.
+    pub strain_max: f32,
+}
+
+/// A running *Settle now*.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SettleProgress {
+    /// Simulated seconds since it started.
+    pub simulated_s: f64,
+    /// Wall seconds since it started.
+    pub wall_s: f64,
 }
 
 /// The latest state of every lane.
@@ -123,6 +162,14 @@ pub struct Snapshot {
     pub message: Option<(u64, String)>,
     /// Commands the worker had applied when it published this (see [`SimWorker::sent`]).
     pub commands: u64,
+    /// Simulated seconds per wall second over the last [`RATE_WINDOW`] (None when not
+    /// simulating).
+    pub realtime_factor: Option<f64>,
+    /// *Settle now* is running.
+    pub settle: Option<SettleProgress>,
+    /// The last *Settle now* that ended, with a counter so the UI tells each once: (counter,
+    /// came to rest, progress at the end).
+    pub settled: Option<(u64, bool, SettleProgress)>,
 }
 
 /// The UI's handle on the simulation thread.
@@ -220,6 +267,12 @@ struct Worker {
     pins: Vec<usize>,
     /// A grab moved while paused: simulate one frame.
     step_pending: bool,
+    /// *Settle now*: when it started (wall) and the first lane's simulated time then.
+    settle: Option<(Instant, f64)>,
+    settled: Option<(u64, bool, SettleProgress)>,
+    last_publish: Instant,
+    /// (wall time, simulated seconds) after recent frames, oldest first.
+    rate: std::collections::VecDeque<(Instant, f64)>,
 }
 
 impl Worker {
@@ -248,7 +301,58 @@ impl Worker {
             grab: None,
             pins: Vec::new(),
             step_pending: false,
+            settle: None,
+            settled: None,
+            last_publish: Instant::now(),
+            rate: std::collections::VecDeque::new(),
         }
+    }
+
+    /// Simulated seconds per frame (the first lane's).
+    fn frame_dt(&self) -> Duration {
+        let dt = self
+            .lanes
+            .first()
+            .map(|l| l.sim.params().frame_dt_s as f64)
+            .unwrap_or(1.0 / 60.0);
+        Duration::from_secs_f64(dt.max(1e-4))
+    }
+
+    /// The wall time the next paced frame starts: one frame time after the one that started
+    /// at `started` was due, never counting more than [`MAX_LAG`] of lag (a machine that
+    /// cannot keep up runs back to back without racing to catch up).
+    fn schedule_next(&mut self, started: Instant) {
+        let floor = started.checked_sub(MAX_LAG).unwrap_or(started);
+        self.next_frame = self.next_frame.max(floor) + self.frame_dt();
+    }
+
+    fn settle_progress(&self) -> Option<SettleProgress> {
+        let (t0, sim0) = self.settle?;
+        let sim = self.lanes.first().map(|l| l.sim.time_s).unwrap_or(sim0);
+        Some(SettleProgress {
+            simulated_s: sim - sim0,
+            wall_s: t0.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// Ends a running *Settle now*, recording how it ended for the UI.
+    fn end_settle(&mut self, rested: bool) {
+        if let Some(p) = self.settle_progress() {
+            let n = self.settled.map(|s| s.0 + 1).unwrap_or(0);
+            self.settled = Some((n, rested, p));
+        }
+        self.settle = None;
+        self.next_frame = Instant::now();
+    }
+
+    /// Simulated seconds per wall second over the recent frames.
+    fn realtime_factor(&self) -> Option<f64> {
+        if !self.running() {
+            return None;
+        }
+        let (a, b) = (self.rate.front()?, self.rate.back()?);
+        let wall = (b.0 - a.0).as_secs_f64();
+        (self.rate.len() >= 3 && wall > 0.0).then(|| (b.1 - a.1) / wall)
     }
 
     fn running(&self) -> bool {
@@ -257,9 +361,14 @@ impl Worker {
 
     fn run(mut self) {
         loop {
-            // idle: sleep on the channel; running: take what is there, pace to MAX_FRAMES_PER_S
+            // idle: sleep on the channel; running: take what is there, pace to the wall clock
+            // (not while settling)
             let cmd = if self.running() {
-                let wait = self.next_frame.saturating_duration_since(Instant::now());
+                let wait = if self.settle.is_some() {
+                    Duration::ZERO
+                } else {
+                    self.next_frame.saturating_duration_since(Instant::now())
+                };
                 if wait.is_zero() {
                     match self.rx.try_recv() {
                         Ok(c) => Some(c),
@@ -284,18 +393,33 @@ impl Worker {
                 Some(c) => {
                     self.commands += 1;
                     let step_once = matches!(c, WorkerCmd::Step);
+                    let was_running = self.running();
                     self.apply(c);
+                    if !was_running {
+                        // waking up: the wall clock starts now (no catching up on the idle time)
+                        self.next_frame = Instant::now();
+                    }
                     if step_once || std::mem::take(&mut self.step_pending) {
                         self.frame();
                     }
                     self.publish();
                 }
                 None => {
-                    if self.running() && Instant::now() >= self.next_frame {
-                        self.next_frame =
-                            Instant::now() + Duration::from_secs_f64(1.0 / MAX_FRAMES_PER_S);
+                    let now = Instant::now();
+                    if self.running() && (self.settle.is_some() || now >= self.next_frame) {
+                        self.schedule_next(now);
                         self.frame();
-                        self.publish();
+                        if let Some(p) = self.settle_progress() {
+                            if self.at_rest || p.simulated_s >= SETTLE_MAX_SIMULATED_S {
+                                self.end_settle(self.at_rest);
+                            }
+                        }
+                        // settling publishes progress now and then; paced frames every frame
+                        if self.settle.is_none()
+                            || self.last_publish.elapsed() >= SETTLE_PUBLISH_EVERY
+                        {
+                            self.publish();
+                        }
                     }
                 }
             }
@@ -309,8 +433,11 @@ impl Worker {
         })
     }
 
-    /// Rebuilds the lanes from the scene's starting cloth.
+    /// Rebuilds the lanes from the scene's starting cloth (a running *Settle now* ends).
     fn rebuild(&mut self) {
+        if self.settle.is_some() {
+            self.end_settle(false);
+        }
         self.lanes.clear();
         let Some(s) = &self.scene else { return };
         let modes = if self.compare {
@@ -459,12 +586,37 @@ impl Worker {
                 self.restart_rest();
                 self.next_frame = Instant::now();
             }
-            WorkerCmd::Pause => self.playing = false,
+            WorkerCmd::Pause => {
+                self.playing = false;
+                if self.settle.is_some() {
+                    self.end_settle(false);
+                }
+            }
             WorkerCmd::Step => {
                 self.playing = false;
+                if self.settle.is_some() {
+                    self.end_settle(false);
+                }
                 self.restart_rest();
             }
+            WorkerCmd::Settle => {
+                self.playing = true;
+                let sim0 = self.lanes.first().map(|l| l.sim.time_s).unwrap_or(0.0);
+                self.settle = Some((Instant::now(), sim0));
+                if self.at_rest {
+                    // already at rest: nothing to do, say so
+                    self.end_settle(true);
+                }
+            }
+            WorkerCmd::StopSettle => {
+                if self.settle.is_some() {
+                    self.end_settle(false);
+                }
+            }
             WorkerCmd::Reset => {
+                if self.settle.is_some() {
+                    self.end_settle(false);
+                }
                 for l in &mut self.lanes {
                     l.sim.reset();
                     l.last = FrameStats::default();
@@ -493,6 +645,20 @@ impl Worker {
                 rayon::join(|| one(a), || one(b));
             }
             lanes => lanes.iter_mut().for_each(one),
+        }
+        let now = Instant::now();
+        if let Some(l) = self.lanes.first() {
+            if self.rate.back().is_some_and(|&(_, t)| l.sim.time_s < t) {
+                self.rate.clear(); // a reset
+            }
+            self.rate.push_back((now, l.sim.time_s));
+        }
+        while self
+            .rate
+            .front()
+            .is_some_and(|&(t, _)| now - t > RATE_WINDOW)
+        {
+            self.rate.pop_front();
         }
         // the divergence guard's news (a rolled-back step, or stepping stopped), once each
         let news = self
@@ -549,12 +715,17 @@ impl Worker {
 
     fn publish(&mut self) {
         self.revision += 1;
+        self.last_publish = Instant::now();
+        if !self.running() {
+            self.rate.clear();
+        }
         let lanes = self
             .lanes
             .iter()
             .map(|l| {
                 let c = &l.sim.cloth;
                 let steps = l.last.substeps.max(1) as f64;
+                let strain = vertex_strain(c);
                 LaneSnapshot {
                     mode: l.mode,
                     positions: c.pos.clone(),
@@ -571,6 +742,10 @@ impl Worker {
                     kinetic_j: c.kinetic_energy(),
                     pinned: c.pinned.clone(),
                     asleep: l.sim.sleeping_particles(),
+                    integrator: l.sim.params().integrator,
+                    strain: strain.0,
+                    strain_mean: strain.1,
+                    strain_max: strain.2,
                 }
             })
             .collect();
@@ -582,6 +757,9 @@ impl Worker {
             at_rest: self.at_rest,
             message: self.message.clone(),
             commands: self.commands,
+            realtime_factor: self.realtime_factor(),
+            settle: self.settle_progress(),
+            settled: self.settled,
         };
         match self.latest.lock() {
             Ok(mut g) => *g = Some(Arc::new(snap)),
@@ -596,4 +774,47 @@ fn p_mode(scene: &Option<SceneInput>) -> CollisionMode {
         .as_ref()
         .map(|s| s.params.collision)
         .unwrap_or_default()
+}
+
+/// Per particle, the largest positive edge strain `max(len / rest − 1, 0)` of its stretch
+/// springs (the definition of [`report::strain`], springs of zero rest length skipped), with
+/// the mean and the largest over the springs: (per particle, mean, max).
+pub fn vertex_strain(c: &Cloth) -> (Vec<f32>, f32, f32) {
+    let mut per = vec![0.0f32; c.pos.len()];
+    let (mut sum, mut max, mut n) = (0.0f64, 0.0f32, 0usize);
+    for sp in c.stretch.iter().filter(|sp| sp.rest_m > 0.0) {
+        let (i, j) = (sp.i as usize, sp.j as usize);
+        let (Some(&a), Some(&b)) = (c.pos.get(i), c.pos.get(j)) else {
+            continue;
+        };
+        let e = ((a.distance(b) - sp.rest_m) / sp.rest_m).max(0.0);
+        per[i] = per[i].max(e);
+        per[j] = per[j].max(e);
+        sum += e as f64;
+        max = max.max(e);
+        n += 1;
+    }
+    let mean = if n > 0 { (sum / n as f64) as f32 } else { 0.0 };
+    (per, mean, max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vertex_strain_matches_the_report_and_marks_the_stretched_edge() {
+        let body = crate::mesh::Aabb::from_points(&[Vec3::ZERO, Vec3::splat(0.3)]);
+        let mut c = crate::cloth::sheet::sheet_cloth(&body, 16, &SimParams::default());
+        let (per, mean, max) = vertex_strain(&c);
+        assert!(per.iter().all(|&s| s == 0.0) && mean == 0.0 && max == 0.0);
+        // pull one corner out: its springs stretch, the far corner's do not
+        c.pos[0] += Vec3::new(-0.1, 0.0, 0.0);
+        let (per, mean, max) = vertex_strain(&c);
+        let r = report::strain(&c);
+        assert!((mean as f64 - r.mean).abs() < 1e-6, "{mean} vs {}", r.mean);
+        assert!((max as f64 - r.max).abs() < 1e-6, "{max} vs {}", r.max);
+        assert!(per[0] > 0.3, "{}", per[0]);
+        assert_eq!(per[per.len() - 1], 0.0);
+    }
 }

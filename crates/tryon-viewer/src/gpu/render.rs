@@ -148,6 +148,11 @@ pub struct RenderOptions {
     pub grid: bool,
     /// Dot radius in pixels.
     pub point_radius_px: f32,
+    /// Colour the cloth by its stretch strain (the app computes the tints; see
+    /// [`SceneRenderer::set_cloth_tints`]).
+    pub strain: bool,
+    /// The garment's colour (sRGB), or None for the two-tone default (blue front, orange back).
+    pub cloth_color: Option<[u8; 3]>,
 }
 
 impl Default for RenderOptions {
@@ -159,6 +164,8 @@ impl Default for RenderOptions {
             particles: false,
             grid: true,
             point_radius_px: 2.5,
+            strain: false,
+            cloth_color: None,
         }
     }
 }
@@ -295,8 +302,10 @@ pub struct ScenePipelines {
     sample_count: u32,
     /// The avatar: a closed body, so back faces are culled (half the triangles rasterised).
     avatar_pipeline: wgpu::RenderPipeline,
-    /// The cloth: both sides are seen.
+    /// Open meshes: both sides are seen.
     cloth_pipeline: wgpu::RenderPipeline,
+    /// The cloth: both sides, with the per-vertex tint buffer (garment colour, strain).
+    tinted_pipeline: wgpu::RenderPipeline,
     lines_pipeline: wgpu::RenderPipeline,
     points_pipeline: wgpu::RenderPipeline,
     view_layout: wgpu::BindGroupLayout,
@@ -325,6 +334,11 @@ pub struct SceneRenderer {
     avatar_closed: bool,
     grid: Option<GpuLines>,
     cloth: Option<GpuMesh>,
+    /// Per-vertex cloth tints (sRGB, alpha = weight), vertex buffer slot 1 of the cloth, and
+    /// its capacity in vertices.
+    tints: Option<(wgpu::Buffer, usize)>,
+    /// The tints [`Self::set_cloth`] uploads with the next cloth (empty: none).
+    pending_tints: Vec<[u8; 4]>,
     wire: Option<GpuLines>,
     points: Option<(wgpu::Buffer, u32, usize)>,
     /// Cloth triangles the wireframe was built from (rebuilt only when they change).
@@ -433,40 +447,56 @@ impl ScenePipelines {
         let mesh_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
         let color_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x4];
         let opaque = target(None);
-        let mesh_pipeline = |label, cull_mode| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(label),
-                layout: Some(&mesh_layout),
-                vertex: wgpu::VertexState {
-                    module: &mesh_shader,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(wgpu::VertexBufferLayout {
-                        array_stride: std::mem::size_of::<MeshVertex>() as u64,
-                        step_mode: wgpu::VertexStepMode::Vertex,
-                        attributes: &mesh_attrs,
-                    })],
-                },
-                primitive: wgpu::PrimitiveState {
-                    topology: wgpu::PrimitiveTopology::TriangleList,
-                    front_face: wgpu::FrontFace::Ccw,
-                    cull_mode,
-                    ..Default::default()
-                },
-                depth_stencil: depth(true),
-                multisample,
-                fragment: Some(wgpu::FragmentState {
-                    module: &mesh_shader,
-                    entry_point: Some("fs_main"),
-                    compilation_options: Default::default(),
-                    targets: &opaque,
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
-        let avatar_pipeline = mesh_pipeline("avatar pipeline", Some(wgpu::Face::Back));
-        let cloth_pipeline = mesh_pipeline("cloth pipeline", None);
+        let tint_attrs = wgpu::vertex_attr_array![2 => Unorm8x4];
+        let mesh_buffer = Some(wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<MeshVertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &mesh_attrs,
+        });
+        let tint_buffer = Some(wgpu::VertexBufferLayout {
+            array_stride: 4,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &tint_attrs,
+        });
+        let untinted = [mesh_buffer.clone()];
+        let tinted = [mesh_buffer, tint_buffer];
+        let mesh_pipeline =
+            |label, cull_mode, entry, buffers: &[Option<wgpu::VertexBufferLayout>]| {
+                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(&mesh_layout),
+                    vertex: wgpu::VertexState {
+                        module: &mesh_shader,
+                        entry_point: Some(entry),
+                        compilation_options: Default::default(),
+                        buffers,
+                    },
+                    primitive: wgpu::PrimitiveState {
+                        topology: wgpu::PrimitiveTopology::TriangleList,
+                        front_face: wgpu::FrontFace::Ccw,
+                        cull_mode,
+                        ..Default::default()
+                    },
+                    depth_stencil: depth(true),
+                    multisample,
+                    fragment: Some(wgpu::FragmentState {
+                        module: &mesh_shader,
+                        entry_point: Some("fs_main"),
+                        compilation_options: Default::default(),
+                        targets: &opaque,
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+            };
+        let avatar_pipeline = mesh_pipeline(
+            "avatar pipeline",
+            Some(wgpu::Face::Back),
+            "vs_main",
+            &untinted,
+        );
+        let cloth_pipeline = mesh_pipeline("two-sided pipeline", None, "vs_main", &untinted);
+        let tinted_pipeline = mesh_pipeline("cloth pipeline", None, "vs_tinted", &tinted);
         let blended = target(Some(wgpu::BlendState::ALPHA_BLENDING));
         let lines_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("lines pipeline"),
@@ -547,6 +577,7 @@ impl ScenePipelines {
             sample_count,
             avatar_pipeline,
             cloth_pipeline,
+            tinted_pipeline,
             lines_pipeline,
             points_pipeline,
             view_layout,
@@ -597,6 +628,8 @@ impl SceneRenderer {
             avatar_closed: false,
             grid: None,
             cloth: None,
+            tints: None,
+            pending_tints: Vec::new(),
             wire: None,
             points: None,
             wire_source: Vec::new(),
@@ -672,6 +705,13 @@ impl SceneRenderer {
         self.avatar_drawn_triangles
     }
 
+    /// Per-vertex tints for the next [`Self::set_cloth`]: sRGB colour and, in alpha, how much
+    /// of it replaces the cloth's material colour (0: none, 255: all); one per particle, else
+    /// (and by default) no tint.
+    pub fn set_cloth_tints(&mut self, tints: Vec<[u8; 4]>) {
+        self.pending_tints = tints;
+    }
+
     /// Uploads this frame's cloth (None clears it); buffers are reused while sizes allow. The
     /// wireframe and particle overlays are built by the next [`Self::render`] that draws them.
     pub fn set_cloth(&mut self, gpu: &Gpu, cloth: Option<ClothDraw<'_>>) {
@@ -715,6 +755,29 @@ impl SceneRenderer {
                 m.index_count = indices.len() as u32;
             }
             _ => self.cloth = upload_mesh(gpu, "cloth", &vertices, &indices),
+        }
+        // tints: one per vertex, zero (no tint) when none were given for this cloth
+        let zero;
+        let tints: &[[u8; 4]] = if self.pending_tints.len() == vertices.len() {
+            &self.pending_tints
+        } else {
+            zero = vec![[0u8; 4]; vertices.len()];
+            &zero
+        };
+        match &self.tints {
+            Some((buf, cap)) if *cap >= tints.len() => {
+                gpu.queue.write_buffer(buf, 0, bytemuck::cast_slice(tints))
+            }
+            _ => {
+                let buf = gpu
+                    .device
+                    .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some("cloth tints"),
+                        contents: bytemuck::cast_slice(tints),
+                        usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                    });
+                self.tints = Some((buf, tints.len()));
+            }
         }
         // wireframe: unique edges, rebuilt when the triangles change; the overlays' vertices
         // are built when they are drawn (most frames draw neither)
@@ -873,8 +936,15 @@ impl SceneRenderer {
         // the cloth first: it lies over the body, so the depth test then rejects the covered
         // body fragments before they are shaded
         if options.cloth {
-            if let Some(m) = &self.cloth {
-                draw_mesh(&mut pass, m, &p.cloth_pipeline, &p.cloth_material);
+            if let (Some(m), Some((tints, _))) = (&self.cloth, &self.tints) {
+                if m.index_count > 0 {
+                    pass.set_pipeline(&p.tinted_pipeline);
+                    pass.set_bind_group(1, &p.cloth_material, &[]);
+                    pass.set_vertex_buffer(0, m.vertices.slice(..));
+                    pass.set_vertex_buffer(1, tints.slice(..));
+                    pass.set_index_buffer(m.indices.slice(..), wgpu::IndexFormat::Uint32);
+                    pass.draw_indexed(0..m.index_count, 0, 0..1);
+                }
             }
         }
         // the coarsest avatar level whose cells stay small on screen, judged at the point of
