@@ -11,6 +11,7 @@
 //! sleeps when the simulation is paused or at rest.
 
 pub mod model;
+pub mod os;
 pub mod picture;
 pub mod script;
 pub mod timing;
@@ -92,6 +93,7 @@ pub fn run(opts: AppOptions) -> anyhow::Result<()> {
              run under a virtual display: `Xvfb :99 & DISPLAY=:99 tryon`"
         );
     }
+    os::keep_freed_memory();
     let mut builder = EventLoop::<UserEvent>::with_user_event();
     #[cfg(all(unix, not(target_os = "macos")))]
     if opts.any_thread {
@@ -628,7 +630,8 @@ impl WindowState {
                 0.0
             };
         }
-        let draping = self.model.poll();
+        self.model.poll();
+        let draping = self.model.simulating();
         self.timing.stamp_render(&mut self.model.history);
         let mut raw = self.egui_state.take_egui_input(&self.window);
         let actions = match &mut self.script {

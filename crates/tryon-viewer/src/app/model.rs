@@ -910,6 +910,12 @@ impl Model {
             .unwrap_or(&[])
     }
 
+    /// The cloth is being simulated: playing and not at rest (the frame-time summary's
+    /// "draping" redraws).
+    pub fn simulating(&self) -> bool {
+        self.playing && !self.snapshot.as_ref().is_some_and(|s| s.at_rest)
+    }
+
     /// The simulation thread sleeps (paused or at rest) and no job runs: nothing new will
     /// arrive by itself.
     pub fn idle(&self) -> bool {

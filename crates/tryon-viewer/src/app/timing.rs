@@ -8,8 +8,8 @@
 //! Wall times on a shared 2-core machine mostly measure the other processes, so each redraw
 //! also records the CPU time every thread group of this process got since the previous redraw
 //! and the time it waited for a core (Linux `/proc/self/task/*/schedstat`): lavapipe's
-//! rasteriser threads (`llvmpipe-*`: the GPU work), the UI thread, the simulation thread and
-//! the rest (rayon workers, wgpu, X11).
+//! rasteriser threads (`llvmpipe-*`: the GPU work), the UI thread, the simulation thread and the rest
+//! (rayon workers, the driver's queue thread, X11).
 
 use std::time::{Duration, Instant};
 
@@ -123,7 +123,7 @@ pub struct FrameRecord {
     pub cpu_ms: [f64; 4],
     /// Milliseconds each group waited for a core since the previous redraw started.
     pub wait_ms: [f64; 4],
-    /// The cloth was moving (a new snapshot arrived since the previous redraw).
+    /// The cloth was being simulated (playing and not at rest) at this redraw.
     pub draping: bool,
 }
 

@@ -1313,6 +1313,9 @@ fn debug_maps(ui: &mut egui::Ui, model: &Model, st: &mut UiState) {
         )
     };
     if let Some(lane) = model.main_lane() {
+        // one mesh of square dots (two triangles each, no anti-aliased rim): a software
+        // rasteriser pays for every triangle, and egui's circles are ~20 with their feathering
+        let mut dots = egui::Mesh::default();
         let side = st.map.side();
         let r = (1.0 + 0.3 * st.zoom).min(4.0);
         let grabbed = model.grab.map(|g| g.particle);
@@ -1335,8 +1338,9 @@ fn debug_maps(ui: &mut egui::Ui, model: &Model, st: &mut UiState) {
             } else {
                 (DOT_FREE, r)
             };
-            painter.circle_filled(s, rad, col);
+            dots.add_colored_rect(Rect::from_center_size(s, Vec2::splat(2.0 * rad)), col);
         }
+        painter.add(egui::Shape::mesh(dots));
     }
     // hover read-out
     let info = resp.hover_pos().map(|p| {
