@@ -6,7 +6,7 @@
 use super::perf::{with_threads, PerfConfig, PerfRow};
 use crate::bake::bake_cpu;
 use crate::cloth::{sheet::sheet_cloth, step, Cloth};
-use crate::params::SimParams;
+use crate::params::{Integrator, SimParams};
 use crate::scene::{default_avatar_path, default_garment_path};
 use crate::sim::Simulation;
 
@@ -154,7 +154,11 @@ fn measure(
 
 /// The default garment (settled a few frames) and a square sheet, every variant.
 pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
-    let params = SimParams::default();
+    // the explicit step's force and integration loop is what this area measures
+    let params = SimParams {
+        integrator: Integrator::ExplicitEuler,
+        ..SimParams::default()
+    };
     let reps = if cfg.quick { 2 } else { 7 };
     let (garment, body) = default_garment(&params)?;
     let settle = if cfg.quick { 2 } else { SETTLE_FRAMES };

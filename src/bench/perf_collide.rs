@@ -336,7 +336,11 @@ fn measure_case(
 /// variant on the resampled 20k-particle garment (random and spatial order) and on the recorded
 /// full-cloth steps.
 pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
-    let params = SimParams::default();
+    // the recorded explicit-Euler sets (the PD sets below set their integrator themselves)
+    let params = SimParams {
+        integrator: Integrator::ExplicitEuler,
+        ..SimParams::default()
+    };
     let (scenes, notes) = queries::load_scenes(&cfg.data, &params);
     for n in &notes {
         eprintln!("perf collide: note: {n}");

@@ -459,6 +459,7 @@ mod tests {
         let params = SimParams {
             sleep_speed_m_per_s: 0.0,
             ground: false,
+            integrator: Integrator::ExplicitEuler,
             ..SimParams::default()
         };
         let cloth = crate::cloth::sheet::sheet_cloth(&body.aabb(), 100, &params);

@@ -19,7 +19,7 @@ use super::{Collider, Method};
 use crate::bake::bake_cpu;
 use crate::collide::{BodyMaps, Contact, Detection};
 use crate::mesh::exact::ExactBody;
-use crate::params::SimParams;
+use crate::params::{Integrator, SimParams};
 use glam::Vec3;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::fmt::Write as _;
@@ -477,8 +477,10 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchResults> {
     let wall = Instant::now();
     std::fs::create_dir_all(&cfg.out)
         .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", cfg.out.display()))?;
+    // the paper's integrator: the recorded drapes and their figures are explicit Euler's steps
     let params = SimParams {
         map_size: cfg.main_map_size,
+        integrator: Integrator::ExplicitEuler,
         ..SimParams::default()
     };
     let (mut scenes, notes) = queries::load_scenes(&cfg.data, &params);

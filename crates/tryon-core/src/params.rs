@@ -41,7 +41,8 @@ impl std::str::FromStr for CollisionMode {
 #[serde(rename_all = "lowercase")]
 pub enum Integrator {
     /// The paper's baseline: symplectic Euler, Eq. (1), with the step from the explicit
-    /// stability bound (`cloth::step`).
+    /// stability bound (`cloth::step`). The default, and the reference the other integrators
+    /// are measured by.
     #[default]
     #[serde(rename = "explicit")]
     ExplicitEuler,
@@ -140,7 +141,8 @@ pub struct SimParams {
     pub weld_distance_m: f32,
     /// Seconds over which gravity is eased in from zero (draping tools sew first). Default: 0.5.
     pub gravity_ease_s: f32,
-    /// Time integrator. Default: explicit Euler (the paper's method).
+    /// Time integrator. Default: explicit Euler (the paper's method; Projective Dynamics is not
+    /// yet accurate enough on every garment to replace it, BENCHMARKS.md).
     pub integrator: Integrator,
     /// XPBD substeps per frame, one constraint iteration each; only read when
     /// `integrator` is XPBD. Default: 20 (on the default t-shirt: 7x fewer steps than the
@@ -161,7 +163,7 @@ pub struct SimParams {
     /// Projective Dynamics steps per frame; only read when `integrator` is PD. Default: 1.
     pub pd_substeps: u32,
     /// Projective Dynamics local-global iterations per step at most (fewer once the iterate
-    /// stops moving); only read when `integrator` is PD. Default: 10.
+    /// stops moving); only read when `integrator` is PD. Default: 5.
     pub pd_iterations: u32,
 }
 
@@ -269,10 +271,10 @@ impl ParamSpec {
 
     /// True when `v` is a finite number inside [`ParamSpec::range`] (and whole if `integer`).
     pub fn accepts(&self, v: f64) -> bool {
-        v.is_finite()
-            && v >= self.range.0
-            && v <= self.range.1
-            && (!self.integer || v.fract() == 0.0)
+        // the ends as an f32 field stores them: 0.1 is 0.10000000149 in f32, and a value typed
+        // at the edge of the range must pass
+        let (lo, hi) = (self.range.0 as f32 as f64, self.range.1 as f32 as f64);
+        v.is_finite() && v >= lo && v <= hi && (!self.integer || v.fract() == 0.0)
     }
 
     /// `v` forced into the range; a non-finite value (NaN, ±∞) gives the default.
@@ -965,6 +967,17 @@ mod tests {
     }
 
     #[test]
+    fn the_ends_of_every_range_are_valid_values() {
+        for s in SPECS {
+            for v in [s.range.0, s.range.1] {
+                let mut p = SimParams::default();
+                (s.set)(&mut p, v);
+                assert!(p.validate().is_ok(), "{} = {v}: {:?}", s.key, p.validate());
+            }
+        }
+    }
+
+    #[test]
     fn integrator_parses_serialises_and_substeps_are_range_checked() {
         assert_eq!("xpbd".parse::<Integrator>(), Ok(Integrator::Xpbd));
         assert_eq!(
@@ -972,7 +985,7 @@ mod tests {
             Ok(Integrator::ExplicitEuler)
         );
         assert!("verlet".parse::<Integrator>().is_err());
-        for i in [Integrator::ExplicitEuler, Integrator::Xpbd] {
+        for i in [Integrator::ExplicitEuler, Integrator::Xpbd, Integrator::Pd] {
             assert_eq!(i.name().parse::<Integrator>(), Ok(i));
         }
         let p = SimParams {

@@ -383,10 +383,13 @@ mod tests {
     use crate::sim::Simulation;
     use glam::Vec3;
 
+    /// Explicit Euler: the integrator with a stability bound to break (the guard covers PD
+    /// too, through the same checks; `tests/pd.rs`).
     fn scene(particles: usize) -> (Simulation, SimParams) {
         let body = uv_sphere(Vec3::new(0.0, 1.0, 0.0), 0.3, 32, 64);
         let p = SimParams {
             map_size: 128,
+            integrator: crate::params::Integrator::ExplicitEuler,
             ..SimParams::default()
         };
         let maps = bake_cpu(&body, p.epsilon_m, p.map_size).expect("bake");
@@ -470,6 +473,37 @@ mod tests {
         sim.reset();
         let fs = sim.step_frame();
         assert!(!fs.stopped);
+    }
+
+    /// The guard covers Projective Dynamics through the same checks: two iterations of a stiff
+    /// sheet at a 0.099 s frame (six times the default) leave springs past the overstretch limit,
+    /// and the frame is redone in halved steps instead.
+    #[test]
+    fn projective_dynamics_frames_are_guarded_too() {
+        let body = uv_sphere(Vec3::new(0.0, 1.0, 0.0), 0.3, 32, 64);
+        let p = SimParams {
+            map_size: 128,
+            integrator: crate::params::Integrator::Pd,
+            pd_iterations: 2,
+            frame_dt_s: 0.099,
+            stretch_stiffness_n_per_m: 20000.0,
+            ..SimParams::default()
+        };
+        let maps = bake_cpu(&body, p.epsilon_m, p.map_size).expect("bake");
+        let cloth = sheet_cloth(&body.aabb(), 900, &p);
+        let mut sim = Simulation::new(cloth, maps, p);
+        for _ in 0..40 {
+            sim.step_frame();
+        }
+        assert!(!sim.cloth.has_nan());
+        assert!(sim.totals.recoveries > 0, "the guard never tripped");
+        assert!(sim.totals.max_halvings >= 1);
+        assert!(
+            matches!(sim.totals.last_fault, Some(Fault::Overstretch { .. })),
+            "{:?}",
+            sim.totals.last_fault
+        );
+        assert!(!sim.totals.stopped);
     }
 
     #[test]
