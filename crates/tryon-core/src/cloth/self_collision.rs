@@ -1,20 +1,23 @@
 //! Cloth self-collision, a stage of the frame pipeline (`sim::Pipeline`): every awake particle is
 //! kept `self_thickness_m` away from the cloth's own triangles that it does not belong to, and the
-//! exact count of intersecting triangle pairs the drape report quotes. One uniform grid of
+//! exact count of intersecting triangle pairs the drape report quotes. One hashed uniform grid of
 //! triangle boxes ([`TriangleGrid`]) serves both.
 //!
 //! A pass runs on the motion since the previous pass (the anchor positions): the grid holds each
-//! triangle's box grown by the thickness plus the largest displacement since the anchor, the
-//! candidate pairs are found in parallel (in particle order, so the result does not depend on the
-//! thread count) and resolved one after the other, Gauss–Seidel: a symmetric, mass-weighted
-//! position correction along the contact normal, then a velocity filter that stops the
-//! approaching normal motion and applies Coulomb friction (`friction`) to the tangential one.
-//! The side a particle must stay on is the side it was on at the anchor, so a particle that
-//! crossed a triangle since then is pushed back, not through.
+//! triangle's swept box (its corners at the anchor and now) grown by the thickness; a particle's
+//! candidates are the triangles whose box meets its own swept box, found in parallel (in particle
+//! order, so the result does not depend on the thread count) and resolved one after the other,
+//! Gauss–Seidel: a symmetric, mass-weighted position correction along the contact normal, then a
+//! velocity filter that stops the approaching normal motion and applies Coulomb friction
+//! (`friction`) to the tangential one. The side a particle must stay on is the side it was on at
+//! the anchor, so a particle that crossed a triangle since then is pushed back, not through; a
+//! particle behind a face by more than the pair's motions since the anchor (plus the thickness)
+//! did not cross it and is left alone.
 //!
 //! Tunnelling: the pipeline runs a pass whenever the summed largest per-step displacement since
-//! the last pass reaches half the thickness (so no pair can approach by more than the thickness
-//! between passes), and at the end of every frame. What is skipped: pinned and sleeping
+//! the last pass reaches [`PASS_MOTION`] thicknesses, and at the end of every frame; the swept
+//! boxes cover all the motion since the anchor, so every pair that could have met is a
+//! candidate. What is skipped: pinned and sleeping
 //! particles are not tested (they still hold their triangles in place: infinite mass), and a cloth
 //! whose triangle normals all lie within [`FLAT_CONE_COS`] of their mean is a height field over
 //! one plane that cannot fold onto itself, so the pass does no work until it folds. Panels
@@ -26,6 +29,13 @@ use super::Cloth;
 use crate::params::SimParams;
 use glam::Vec3;
 use rayon::prelude::*;
+
+/// A pass is due once the summed largest per-step displacement since the last one reaches this
+/// many thicknesses (the swept boxes cover that motion: crossings since then are found). On the
+/// default t-shirt's first 10 frames, 2 / 4 / 8 gave 157 / 106 / 106 passes and a stage share of
+/// 30.1 / 23.9 / 24.6 % (`tryon perf --only self --quick`); the anchor-side test assumes the
+/// motion is small against the cloth's curvature, so the bound stays small.
+pub const PASS_MOTION: f32 = 4.0;
 
 /// Cosine of the normal-cone half angle under which a cloth counts as flat (60°).
 pub const FLAT_CONE_COS: f32 = 0.5;
@@ -41,65 +51,189 @@ pub struct SelfPassStats {
     pub flat: bool,
 }
 
-/// A uniform grid of triangle boxes: each triangle is listed in every cell its (grown) box
-/// touches; the entries are sorted by cell, so lookups are binary searches and the order is
-/// fixed.
+/// A uniform grid of triangle boxes, hashed: each triangle is listed, with its (grown) box, in
+/// the bucket of every cell that box touches. Buckets are filled by a counting sort in triangle
+/// order, so a build is two linear passes (no comparison sort) and a bucket lists its triangles
+/// in a fixed order; a bucket may also hold triangles of other cells that hash to it. A lookup
+/// reads the bucket's boxes one after the other and yields only the triangles whose box holds
+/// the point, so the callers' random reads of triangle corners are for real candidates only.
 #[derive(Debug, Clone, Default)]
 pub struct TriangleGrid {
     origin: Vec3,
     cell_m: f32,
-    entries: Vec<(u64, u32)>,
+    /// Bucket `b` lists `entries[start[b]..start[b + 1]]`; the bucket count is a power of two.
+    start: Vec<u32>,
+    entries: Vec<Entry>,
+    /// Each triangle's box, grown, metres.
+    boxes: Vec<(Vec3, Vec3)>,
+    /// Scratch: each listing's bucket and triangle, in triangle order.
+    keys: Vec<(u32, u32)>,
 }
+
+/// One listing of a triangle in a bucket: its grown box (metres) and its index.
+#[derive(Debug, Clone, Copy, Default)]
+struct Entry {
+    lo: Vec3,
+    hi: Vec3,
+    tri: u32,
+}
+
+/// Grid cells are this many times the mean (grown, swept) triangle box: measured on the
+/// default t-shirt's passes, 1.0 / 1.5 / 2.0 gave 7.8 / 5.5 / 4.8 ms builds and 7.8 / 7.6 / 8.1 ms
+/// queries (the mean edge alone: 21 / 12 ms).
+const CELL_PER_BOX: f32 = 1.5;
 
 const KEY_BITS: u32 = 21;
 const KEY_MAX: i64 = (1 << KEY_BITS) - 1;
 
 impl TriangleGrid {
-    /// Rebuilds the grid over `triangles` at `pos`, boxes grown by `grow_m`, cells of `cell_m`.
-    pub fn build(&mut self, pos: &[Vec3], triangles: &[[u32; 3]], grow_m: f32, cell_m: f32) {
-        self.entries.clear();
-        let b = crate::mesh::Aabb::from_points(pos);
+    /// Rebuilds the grid over `triangles`, each box bounding the triangle at `from` and at `pos`
+    /// (the motion between them; pass `pos` twice for a still cloth), grown by `grow_m`, in
+    /// cells of `cell_m`.
+    pub fn build(
+        &mut self,
+        pos: &[Vec3],
+        from: &[Vec3],
+        triangles: &[[u32; 3]],
+        grow_m: f32,
+        cell_m: f32,
+    ) {
+        let grow = Vec3::splat(grow_m);
+        self.boxes.clear();
+        self.boxes.par_extend(triangles.par_iter().map(|tri| {
+            let [a, bb, c] = tri.map(|i| pos[i as usize]);
+            let [a0, b0, c0] = tri.map(|i| from[i as usize]);
+            let lo = a.min(bb).min(c).min(a0.min(b0).min(c0)) - grow;
+            let hi = a.max(bb).max(c).max(a0.max(b0).max(c0)) + grow;
+            (lo, hi)
+        }));
+        // cells no smaller than the mean box, so that a box is listed in a few cells
+        let n = self.boxes.len().max(1) as f32;
+        let mean_box = self
+            .boxes
+            .par_iter()
+            .map(|&(lo, hi)| (hi - lo).max_element())
+            .sum::<f32>()
+            / n;
+        let cell_m = cell_m.max(CELL_PER_BOX * mean_box);
+        let mut b = crate::mesh::Aabb::from_points(pos);
+        let f = crate::mesh::Aabb::from_points(from);
+        (b.min, b.max) = (b.min.min(f.min), b.max.max(f.max));
         self.origin = b.min - Vec3::splat(grow_m + cell_m);
         // keep every cell index inside the key's bits, whatever the cloth's extent
         let extent = (b.max - b.min).max_element() + 2.0 * (grow_m + cell_m);
         self.cell_m = cell_m.max(extent / (KEY_MAX as f32 - 2.0)).max(1e-6);
-        for (t, tri) in triangles.iter().enumerate() {
-            let [a, bb, c] = tri.map(|i| pos[i as usize]);
-            let lo = self.cell(a.min(bb).min(c) - Vec3::splat(grow_m));
-            let hi = self.cell(a.max(bb).max(c) + Vec3::splat(grow_m));
-            for x in lo[0]..=hi[0] {
-                for y in lo[1]..=hi[1] {
-                    for z in lo[2]..=hi[2] {
-                        self.entries.push((key([x, y, z]), t as u32));
-                    }
-                }
-            }
+        let (origin, cm) = (self.origin, self.cell_m);
+        let cell = move |p: Vec3| cell_at(origin, cm, p);
+        // the distinct cells are far fewer than the listings (a cell lists many triangles)
+        let cells_max: usize = self
+            .boxes
+            .par_iter()
+            .map(|&(lo, hi)| {
+                let (l, h) = (cell(lo), cell(hi));
+                (0..3)
+                    .map(|k| (h[k] - l[k] + 1) as usize)
+                    .product::<usize>()
+            })
+            .sum();
+        let buckets = (cells_max / 2).next_power_of_two().clamp(1 << 10, 1 << 24);
+        let mask = buckets - 1;
+        // every listing's bucket, in triangle order
+        self.keys.clear();
+        self.keys.par_extend(
+            self.boxes
+                .par_iter()
+                .enumerate()
+                .flat_map_iter(|(t, &(lo, hi))| {
+                    let (l, h) = (cell(lo), cell(hi));
+                    (l[0]..=h[0]).flat_map(move |x| {
+                        (l[1]..=h[1]).flat_map(move |y| {
+                            (l[2]..=h[2]).map(move |z| (bucket([x, y, z], mask) as u32, t as u32))
+                        })
+                    })
+                }),
+        );
+        // counting sort: count, running sum (each bucket's end), then fill from the back so
+        // that every bucket keeps triangle order and `start[b]` ends at the bucket's start
+        self.start.clear();
+        self.start.resize(buckets + 1, 0);
+        for &(b, _) in &self.keys {
+            self.start[b as usize] += 1;
         }
-        self.entries.sort_unstable();
+        let mut sum = 0u32;
+        for v in &mut self.start {
+            sum += *v;
+            *v = sum;
+        }
+        self.entries.clear();
+        self.entries.resize(self.keys.len(), Entry::default());
+        for &(b, t) in self.keys.iter().rev() {
+            let (lo, hi) = self.boxes[t as usize];
+            let s = &mut self.start[b as usize];
+            *s -= 1;
+            self.entries[*s as usize] = Entry { lo, hi, tri: t };
+        }
     }
 
     /// Integer cell of a point (clamped into the grid).
     fn cell(&self, p: Vec3) -> [i64; 3] {
-        let q = (p - self.origin) / self.cell_m;
-        [q.x, q.y, q.z].map(|v| (v.floor() as i64).clamp(0, KEY_MAX))
+        cell_at(self.origin, self.cell_m, p)
     }
 
-    /// Triangles listed in the cell holding `p`, in triangle order.
-    pub fn near(&self, p: Vec3) -> impl Iterator<Item = u32> + '_ {
-        self.in_cell(key(self.cell(p)))
+    /// Triangle `t`'s box as built, grown, metres.
+    pub fn bounds(&self, t: u32) -> (Vec3, Vec3) {
+        self.boxes[t as usize]
     }
 
-    fn in_cell(&self, k: u64) -> impl Iterator<Item = u32> + '_ {
-        let start = self.entries.partition_point(|e| e.0 < k);
-        self.entries[start..]
-            .iter()
-            .take_while(move |e| e.0 == k)
-            .map(|e| e.1)
+    /// Calls `f` once for every triangle whose grown box overlaps the box `lo..=hi` (metres),
+    /// in a fixed order: cell by cell over the query box, each pair in the one cell that holds
+    /// the low corner of the two boxes' overlap.
+    pub fn for_each_overlap(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(u32)) {
+        let (cl, ch) = (self.cell(lo), self.cell(hi));
+        for x in cl[0]..=ch[0] {
+            for y in cl[1]..=ch[1] {
+                for z in cl[2]..=ch[2] {
+                    let list = self.bucket_of([x, y, z]);
+                    for (k, e) in list.iter().enumerate() {
+                        // a triangle whose box touches two cells of one bucket is listed twice,
+                        // side by side; a bucket also lists other cells' triangles
+                        if k > 0 && list[k - 1].tri == e.tri {
+                            continue;
+                        }
+                        let (mlo, mhi) = (lo.max(e.lo), hi.min(e.hi));
+                        if mlo.cmpgt(mhi).any() || self.cell(mlo) != [x, y, z] {
+                            continue;
+                        }
+                        f(e.tri);
+                    }
+                }
+            }
+        }
+    }
+
+    fn bucket_of(&self, c: [i64; 3]) -> &[Entry] {
+        let n = self.start.len().saturating_sub(1);
+        if n == 0 {
+            return &[];
+        }
+        let b = bucket(c, n - 1);
+        &self.entries[self.start[b] as usize..self.start[b + 1] as usize]
     }
 }
 
-fn key(c: [i64; 3]) -> u64 {
-    ((c[0] as u64) << (2 * KEY_BITS)) | ((c[1] as u64) << KEY_BITS) | c[2] as u64
+/// Integer cell of `p` in a grid of `cell_m` cells from `origin`, clamped into the key's range.
+#[inline]
+fn cell_at(origin: Vec3, cell_m: f32, p: Vec3) -> [i64; 3] {
+    let q = (p - origin) / cell_m;
+    [q.x, q.y, q.z].map(|v| (v.floor() as i64).clamp(0, KEY_MAX))
+}
+
+/// The bucket of a cell: a multiplicative hash of its three indices, masked.
+fn bucket(c: [i64; 3], mask: usize) -> usize {
+    let h = (c[0] as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (c[1] as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+        ^ (c[2] as u64).wrapping_mul(0x1656_67B1_9E37_79F9);
+    ((h ^ (h >> 29)) as usize) & mask
 }
 
 /// Each particle's seam class: the smallest particle index joined to it by seam pairs (itself
@@ -201,6 +335,8 @@ pub struct SelfCollision {
     anchor: Vec<Vec3>,
     /// Summed largest per-step displacement since the anchor, metres.
     moved_m: f32,
+    /// Scratch: each particle's distance from its anchor, metres.
+    motion: Vec<f32>,
 }
 
 impl SelfCollision {
@@ -222,7 +358,7 @@ impl SelfCollision {
     }
 
     /// After an integration step: books the step's largest displacement of a particle not in
-    /// `skip` and says whether a pass is due (the bound of half the thickness is reached, or
+    /// `skip` and says whether a pass is due ([`PASS_MOTION`] thicknesses of motion are reached, or
     /// `last` step of the frame).
     pub fn after_step(&mut self, p: &SimParams, cloth: &Cloth, skip: &[bool], last: bool) -> bool {
         if p.self_thickness_m <= 0.0 || self.anchor.len() != cloth.pos.len() {
@@ -237,7 +373,7 @@ impl SelfCollision {
             .map(|((a, b), _)| a.distance_squared(*b))
             .fold(0.0f32, f32::max);
         self.moved_m += d2.sqrt();
-        last || self.moved_m >= 0.5 * p.self_thickness_m
+        last || self.moved_m >= PASS_MOTION * p.self_thickness_m
     }
 
     /// One pass: resolves every contact of an awake particle (not in `skip`) with a
@@ -257,29 +393,42 @@ impl SelfCollision {
             return stats;
         }
         stats.tested = awake.len();
-        let reach = th + self.moved_m;
+        // each particle's motion since the anchor: a pair is a candidate when the particle's
+        // swept box meets the triangle's swept box grown by the thickness, and may have crossed
+        // when it is behind the face by less than their motions together
+        self.motion.clear();
+        self.motion.extend(
+            cloth
+                .pos
+                .iter()
+                .zip(&self.anchor)
+                .map(|(a, b)| a.distance(*b)),
+        );
         self.grid.build(
             &cloth.pos,
+            &self.anchor,
             &cloth.triangles,
-            reach,
-            self.cell_m.max(2.0 * reach),
+            th,
+            self.cell_m.max(2.0 * th),
         );
         let (grid, classes, anchor) = (&self.grid, &self.classes, &self.anchor);
-        let (pos, tris) = (&cloth.pos, &cloth.triangles);
+        let (pos, tris, motion) = (&cloth.pos, &cloth.triangles, &self.motion);
         let contacts: Vec<Contact> = awake
             .par_iter()
             .flat_map_iter(|&i| {
                 let x = pos[i as usize];
+                let x0 = anchor[i as usize];
                 let ci = classes[i as usize];
-                grid.near(x).filter_map(move |t| {
+                let mut found = Vec::new();
+                grid.for_each_overlap(x.min(x0), x.max(x0), |t| {
                     let tri = tris[t as usize];
                     if tri.iter().any(|&v| classes[v as usize] == ci) {
-                        return None;
+                        return;
                     }
                     let [a, b, c] = tri.map(|v| pos[v as usize]);
                     let n = (b - a).cross(c - a).normalize_or_zero();
                     if n == Vec3::ZERO {
-                        return None;
+                        return;
                     }
                     let w = closest_barycentric(x, a, b, c);
                     let q = w[0] * a + w[1] * b + w[2] * c;
@@ -289,7 +438,7 @@ impl SelfCollision {
                         // that crossed the face since then is pushed back
                         let [a0, b0, c0] = tri.map(|v| anchor[v as usize]);
                         let q0 = w[0] * a0 + w[1] * b0 + w[2] * c0;
-                        let s0 = (anchor[i as usize] - q0).dot((b0 - a0).cross(c0 - a0));
+                        let s0 = (x0 - q0).dot((b0 - a0).cross(c0 - a0));
                         if s0 < 0.0 {
                             -n
                         } else {
@@ -299,17 +448,22 @@ impl SelfCollision {
                         // beside an edge or a corner: away from the closest point
                         (x - q) / dist
                     } else {
-                        return None;
+                        return;
                     };
                     let gap = (x - q).dot(normal);
-                    let hit = gap < th && (dist < th || -gap < reach);
-                    hit.then_some(Contact {
-                        particle: i,
-                        tri,
-                        bary: w,
-                        normal,
-                    })
-                })
+                    let reach = th
+                        + motion[i as usize]
+                        + tri.iter().map(|&v| motion[v as usize]).fold(0.0, f32::max);
+                    if gap < th && (dist < th || -gap < reach) {
+                        found.push(Contact {
+                            particle: i,
+                            tri,
+                            bary: w,
+                            normal,
+                        });
+                    }
+                });
+                found
             })
             .collect();
         for c in &contacts {
@@ -423,45 +577,25 @@ pub fn self_intersections(cloth: &Cloth) -> usize {
         (s / cloth.stretch.len().max(1) as f32).max(1e-4)
     };
     let mut grid = TriangleGrid::default();
-    grid.build(pos, tris, 0.0, 2.0 * mean_edge);
+    grid.build(pos, pos, tris, 0.0, 2.0 * mean_edge);
     let corners = |t: u32| tris[t as usize].map(|v| pos[v as usize]);
-    let boxes: Vec<(Vec3, Vec3)> = (0..tris.len() as u32)
-        .map(|t| {
-            let [a, b, c] = corners(t);
-            (a.min(b).min(c), a.max(b).max(c))
-        })
-        .collect();
     (0..tris.len() as u32)
         .into_par_iter()
         .map(|t| {
-            let (lo, hi) = boxes[t as usize];
-            let (cl, ch) = (grid.cell(lo), grid.cell(hi));
+            let (lo, hi) = grid.bounds(t);
             let ct = tris[t as usize].map(|v| classes[v as usize]);
             let mut n = 0usize;
-            for x in cl[0]..=ch[0] {
-                for y in cl[1]..=ch[1] {
-                    for z in cl[2]..=ch[2] {
-                        for u in grid.in_cell(key([x, y, z])) {
-                            if u <= t {
-                                continue;
-                            }
-                            let (ulo, uhi) = boxes[u as usize];
-                            let (mlo, mhi) = (lo.max(ulo), hi.min(uhi));
-                            // boxes apart, or this pair is counted in another shared cell
-                            if mlo.cmpgt(mhi).any() || grid.cell(mlo) != [x, y, z] {
-                                continue;
-                            }
-                            let cu = tris[u as usize].map(|v| classes[v as usize]);
-                            if ct.iter().any(|c| cu.contains(c)) {
-                                continue;
-                            }
-                            if triangles_intersect(&corners(t), &corners(u)) {
-                                n += 1;
-                            }
-                        }
-                    }
+            grid.for_each_overlap(lo, hi, |u| {
+                if u <= t {
+                    return;
                 }
-            }
+                let cu = tris[u as usize].map(|v| classes[v as usize]);
+                if !ct.iter().any(|c| cu.contains(c))
+                    && triangles_intersect(&corners(t), &corners(u))
+                {
+                    n += 1;
+                }
+            });
             n
         })
         .sum()
