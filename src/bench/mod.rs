@@ -16,6 +16,8 @@ pub mod perf_cloth;
 pub mod perf_collide;
 pub mod perf_drape;
 pub mod perf_integrator;
+pub mod perf_layers;
+pub mod perf_scene;
 pub mod perf_self;
 pub mod plot;
 pub mod queries;

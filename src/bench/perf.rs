@@ -12,7 +12,7 @@ use std::time::Instant;
 /// One measured variant of one case.
 #[derive(Debug, Clone, Serialize)]
 pub struct PerfRow {
-    /// Area (`collide`, `cloth`, `bake`, `integrator`, `drape`).
+    /// Area (`collide`, `cloth`, `bake`, `integrator`, `drape`, `self`, `layers`).
     pub area: String,
     /// The scene or input (`ours 20k`, `bunny 1024`, ...).
     pub case: String,
@@ -88,6 +88,7 @@ pub const AREAS: &[(&str, AreaFn)] = &[
     ("integrator", super::perf_integrator::run),
     ("drape", super::perf_drape::run),
     ("self", super::perf_self::run),
+    ("layers", super::perf_layers::run),
 ];
 
 /// Runs the selected areas and returns every row.

@@ -35,6 +35,7 @@ use crate::collide::{
 };
 use crate::mesh::{Aabb, TriMesh};
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// Most depth layers per camera ray kept (entries plus exits): 4 slabs.
 pub const MAX_LAYERS: usize = 8;
@@ -365,8 +366,32 @@ impl LayeredMaps {
                 in_contact: &mut *in_contact,
             },
         );
+        // the box of every free particle's step: a slab outside it is skipped with one test
+        let steps = (0..pos.len())
+            .into_par_iter()
+            .filter(|&i| !pinned[i])
+            .fold(
+                || Aabb::EMPTY,
+                |mut b, i| {
+                    b.grow(prev[i]);
+                    b.grow(pos[i]);
+                    b
+                },
+            )
+            .reduce(
+                || Aabb::EMPTY,
+                |a, b| Aabb {
+                    min: a.min.min(b.min),
+                    max: a.max.max(b.max),
+                },
+            );
         for (j, slab) in self.slabs.iter().enumerate().skip(1) {
+            let bx = &self.boxes[j];
+            if !steps.is_valid() || steps.min.cmpgt(bx.max).any() || steps.max.cmplt(bx.min).any() {
+                continue;
+            }
             let idx: Vec<usize> = (0..pos.len())
+                .into_par_iter()
                 .filter(|&i| !pinned[i] && self.may_touch(j, prev[i], pos[i]))
                 .collect();
             if idx.is_empty() {

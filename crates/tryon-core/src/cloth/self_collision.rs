@@ -14,10 +14,10 @@
 //! particle behind a face by more than the pair's motions since the anchor (plus the thickness)
 //! did not cross it and is left alone.
 //!
-//! Tunnelling: the pipeline runs a pass whenever the summed largest per-step displacement since
-//! the last pass reaches [`PASS_MOTION`] thicknesses, and at the end of every frame; the swept
-//! boxes cover all the motion since the anchor, so every pair that could have met is a
-//! candidate. What is skipped: pinned and sleeping
+//! Tunnelling: the pipeline runs a pass whenever the cloth's summed relative motion since the
+//! last pass (a bound on how far two particles approached each other) reaches [`PASS_MOTION`]
+//! thicknesses, and at the end of every frame; the swept boxes cover all the motion since the
+//! anchor, so every pair that could have met is a candidate. What is skipped: pinned and sleeping
 //! particles are not tested (they still hold their triangles in place: infinite mass), and a cloth
 //! whose triangle normals all lie within [`FLAT_CONE_COS`] of their mean is a height field over
 //! one plane that cannot fold onto itself, so the pass does no work until it folds. Panels
@@ -30,12 +30,14 @@ use crate::params::SimParams;
 use glam::Vec3;
 use rayon::prelude::*;
 
-/// A pass is due once the summed largest per-step displacement since the last one reaches this
-/// many thicknesses (the swept boxes cover that motion: crossings since then are found). On the
-/// default t-shirt's first 10 frames, 2 / 4 / 8 gave 157 / 106 / 106 passes and a stage share of
-/// 30.1 / 23.9 / 24.6 % (`tryon perf --only self --quick`); the anchor-side test assumes the
-/// motion is small against the cloth's curvature, so the bound stays small.
-pub const PASS_MOTION: f32 = 4.0;
+/// A pass is due once the summed relative motion since the last one (per step, twice the
+/// largest departure of a particle's step from the mean step: a bound on how far any two
+/// particles approached each other) reaches this many thicknesses, so no pair can pass through
+/// the thickness layer between passes. Measured on the default t-shirt
+/// (`tryon perf --only self`): a bound of 2 or 4 (a pair may cross between passes, and the
+/// anchor-side test must then push it back) costs half the passes or fewer but lets the
+/// fold test's sheet pass through itself (4 and 7 intersecting pairs).
+pub const PASS_MOTION: f32 = 1.0;
 
 /// Cosine of the normal-cone half angle under which a cloth counts as flat (60°).
 pub const FLAT_CONE_COS: f32 = 0.5;
@@ -333,7 +335,7 @@ pub struct SelfCollision {
     cell_m: f32,
     /// Positions at the last pass (or the frame start), metres.
     anchor: Vec<Vec3>,
-    /// Summed largest per-step displacement since the anchor, metres.
+    /// Summed relative motion since the anchor (see [`PASS_MOTION`]), metres.
     moved_m: f32,
     /// Scratch: each particle's distance from its anchor, metres.
     motion: Vec<f32>,
@@ -357,22 +359,30 @@ impl SelfCollision {
         }
     }
 
-    /// After an integration step: books the step's largest displacement of a particle not in
-    /// `skip` and says whether a pass is due ([`PASS_MOTION`] thicknesses of motion are reached, or
+    /// After an integration step: books the step's relative motion of the particles not in
+    /// `skip` and says whether a pass is due ([`PASS_MOTION`] thicknesses of it are reached, or
     /// `last` step of the frame).
     pub fn after_step(&mut self, p: &SimParams, cloth: &Cloth, skip: &[bool], last: bool) -> bool {
         if p.self_thickness_m <= 0.0 || self.anchor.len() != cloth.pos.len() {
             return false;
         }
-        let d2 = cloth
-            .pos
-            .iter()
-            .zip(&cloth.prev)
-            .zip(skip)
-            .filter(|(_, &s)| !s)
-            .map(|((a, b), _)| a.distance_squared(*b))
+        // two particles approach each other by at most twice the largest departure of a
+        // particle's step from the mean step (a cloth falling as one does not approach itself)
+        let steps = || {
+            cloth
+                .pos
+                .iter()
+                .zip(&cloth.prev)
+                .zip(skip)
+                .filter(|(_, &s)| !s)
+                .map(|((a, b), _)| *a - *b)
+        };
+        let (sum, n) = steps().fold((Vec3::ZERO, 0usize), |(s, n), d| (s + d, n + 1));
+        let mean = sum / n.max(1) as f32;
+        let d2 = steps()
+            .map(|d| d.distance_squared(mean))
             .fold(0.0f32, f32::max);
-        self.moved_m += d2.sqrt();
+        self.moved_m += 2.0 * d2.sqrt();
         last || self.moved_m >= PASS_MOTION * p.self_thickness_m
     }
 

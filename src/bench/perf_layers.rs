@@ -1,0 +1,140 @@
+//! `tryon perf` area `layers`: what the layered depth maps (issue 17) cost against the two
+//! maps on the default t-shirt. One drape with the layered maps; at every step the two maps'
+//! collision first runs on a copy of the same particles, so both costs are timed on identical
+//! states in the same process (a second drape would follow a different trajectory and meet
+//! different machine load).
+
+use super::perf::{PerfConfig, PerfRow};
+use crate::bake::{bake_layered, LayeredMaps};
+use crate::cloth::Cloth;
+use crate::collide::{collide_particles, BodyMaps, CollisionStats, ContactParams, ParticleView};
+use crate::params::SimParams;
+use crate::scene::{default_avatar_path, default_garment_path, GarmentSpec, Scene};
+use crate::sim::{BodyCollider, Pipeline};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+/// Collides with the layered maps after timing the two maps on a copy of the particles.
+struct Matched<'a> {
+    layered: &'a LayeredMaps,
+    two: &'a BodyMaps,
+    two_ns: AtomicU64,
+    layered_ns: AtomicU64,
+    two_contacts: AtomicU64,
+    layered_contacts: AtomicU64,
+    calls: AtomicU64,
+}
+
+impl BodyCollider for Matched<'_> {
+    fn collide(&self, p: &SimParams, c: &mut Cloth, skip: &[bool]) -> CollisionStats {
+        let (mut pos, mut vel, mut hit) = (c.pos.clone(), c.vel.clone(), c.in_contact.clone());
+        let mut two = |c: &Cloth| {
+            let t = Instant::now();
+            let s = collide_particles(
+                self.two,
+                &ContactParams::from(p),
+                ParticleView {
+                    prev: &c.prev,
+                    pos: &mut pos,
+                    vel: &mut vel,
+                    pinned: skip,
+                    in_contact: &mut hit,
+                },
+            );
+            (s, t.elapsed().as_nanos() as u64)
+        };
+        let layered = |c: &mut Cloth| {
+            let t = Instant::now();
+            let s = BodyCollider::collide(self.layered, p, c, skip);
+            (s, t.elapsed().as_nanos() as u64)
+        };
+        // alternate which runs first, so neither always finds the maps in cache
+        let ((s2, ns2), (s, ns)) = if self.calls.fetch_add(1, Ordering::Relaxed) % 2 == 0 {
+            let a = two(c);
+            (a, layered(c))
+        } else {
+            let b = layered(c);
+            (two(c), b)
+        };
+        self.two_ns.fetch_add(ns2, Ordering::Relaxed);
+        self.layered_ns.fetch_add(ns, Ordering::Relaxed);
+        self.two_contacts
+            .fetch_add(s2.contacts as u64, Ordering::Relaxed);
+        self.layered_contacts
+            .fetch_add(s.contacts as u64, Ordering::Relaxed);
+        s
+    }
+
+    fn floor_y_m(&self) -> Option<f32> {
+        self.layered.floor_y_m()
+    }
+}
+
+/// Drapes the bundled t-shirt on the bundled mannequin for one simulated second (quick: 10
+/// frames) with the layered maps, timing the two maps beside them at every step.
+pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
+    let params = SimParams::default();
+    let frames = if cfg.quick { 10 } else { 60 };
+    let scene = Scene::load(
+        &default_avatar_path(),
+        "m",
+        &GarmentSpec::Pattern(default_garment_path()),
+        &params,
+    )?;
+    let layered = bake_layered(&scene.body, params.epsilon_m, params.map_size)?;
+    // slab 0 is the two-map bake (the layered bake's own test checks it on a convex body)
+    let two = layered.slabs[0].clone();
+    let particles = scene.cloth.len();
+    let mut pipe = Pipeline::new(scene.cloth, &params);
+    pipe.weld = scene.weld;
+    let m = Matched {
+        layered: &layered,
+        two: &two,
+        two_ns: AtomicU64::new(0),
+        layered_ns: AtomicU64::new(0),
+        two_contacts: AtomicU64::new(0),
+        layered_contacts: AtomicU64::new(0),
+        calls: AtomicU64::new(0),
+    };
+    for _ in 0..frames {
+        pipe.step_frame(&params, &m, &mut |_| {});
+    }
+    let st = pipe.state.totals.stages;
+    let items = st.collide_particles.max(1);
+    let extra = layered.slabs.len().saturating_sub(1) * 2;
+    let two_s = m.two_ns.load(Ordering::Relaxed) as f64 * 1e-9;
+    let layered_s = m.layered_ns.load(Ordering::Relaxed) as f64 * 1e-9;
+    let case = format!("mannequin + tshirt, {particles} particles, {frames} frames");
+    let row = |variant: String, s: f64, contacts: u64, note: String| PerfRow {
+        area: "layers".into(),
+        case: case.clone(),
+        variant,
+        threads: rayon::current_num_threads(),
+        items,
+        unit: "particle-step".into(),
+        median_s: s,
+        reps: 1,
+        note: format!(
+            "{:.1} ns a particle-step over {} steps, {contacts} contacts{note}",
+            s * 1e9 / items as f64,
+            pipe.state.totals.steps
+        ),
+    };
+    Ok(vec![
+        row(
+            "two maps".into(),
+            two_s,
+            m.two_contacts.load(Ordering::Relaxed),
+            String::new(),
+        ),
+        row(
+            format!("layered maps, {extra} extra layers"),
+            layered_s,
+            m.layered_contacts.load(Ordering::Relaxed),
+            format!(
+                "; {:.2}x the two maps, on the same particles",
+                layered_s / two_s.max(1e-12)
+            ),
+        ),
+    ])
+}
