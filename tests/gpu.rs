@@ -631,14 +631,17 @@ fn app_realtime_settle_fabric_colour_under_xvfb() {
     assert!(out.status.success(), "the viewer failed: {log}");
     let (s0, s1) = (state(&tmp.join("s0.json")), state(&tmp.join("s1.json")));
     assert!(s1["error"].is_null(), "{s1}");
-    // paced: never more simulated time than wall time passed (a slow machine simulates less)
+    // paced: never more simulated time than wall time passed (a slow machine simulates less),
+    // except the lag the pacing may catch up on (`MAX_LAG`: a simulation behind at s0 runs its
+    // frames back to back until it is on time again)
     let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
     let sim = f(&s1["time_s"]) - f(&s0["time_s"]);
     let wall = f(&s1["wall_s"]) - f(&s0["wall_s"]);
     let frame_s = f(&s1["params"]["frame_dt_s"]);
+    let lag_s = tryon::app::worker::MAX_LAG.as_secs_f64();
     assert!(sim > 0.0, "nothing was simulated: {s0} {s1}");
     assert!(
-        sim <= wall + 3.0 * frame_s,
+        sim <= wall + lag_s + 3.0 * frame_s,
         "the simulation ran ahead of the wall clock: {sim} s simulated in {wall} s"
     );
     let rate = f(&s1["realtime_factor"]);

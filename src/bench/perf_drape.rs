@@ -4,7 +4,6 @@
 use super::perf::{PerfConfig, PerfRow};
 use crate::bake::bake_cpu;
 use crate::params::SimParams;
-use crate::scene::{default_avatar_path, default_garment_path, GarmentSpec, Scene};
 use crate::sim::{RestTracker, Simulation};
 use std::time::Instant;
 
@@ -29,9 +28,8 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
 /// One drape until [`RestTracker`] says at rest (or [`MAX_SIMULATED_S`]).
 fn drape_to_rest(cfg: &PerfConfig, params: &SimParams) -> anyhow::Result<PerfRow> {
     let params = params.clone();
-    let garment = GarmentSpec::Pattern(default_garment_path());
     let t_load = Instant::now();
-    let scene = Scene::load(&default_avatar_path(), "m", &garment, &params)?;
+    let scene = super::perf_scene::default_scene(&params)?;
     let load_s = t_load.elapsed().as_secs_f64();
     let t_bake = Instant::now();
     let maps = bake_cpu(&scene.body, params.epsilon_m, params.map_size)?;

@@ -5,11 +5,11 @@
 //! different machine load).
 
 use super::perf::{PerfConfig, PerfRow};
-use crate::bake::{bake_layered, LayeredMaps};
+use super::perf_scene::default_scene;
+use crate::bake::{bake_cpu, bake_layered, LayeredMaps};
 use crate::cloth::Cloth;
 use crate::collide::{collide_particles, BodyMaps, CollisionStats, ContactParams, ParticleView};
 use crate::params::SimParams;
-use crate::scene::{default_avatar_path, default_garment_path, GarmentSpec, Scene};
 use crate::sim::{BodyCollider, Pipeline};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
@@ -75,15 +75,10 @@ impl BodyCollider for Matched<'_> {
 pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
     let params = SimParams::default();
     let frames = if cfg.quick { 10 } else { 60 };
-    let scene = Scene::load(
-        &default_avatar_path(),
-        "m",
-        &GarmentSpec::Pattern(default_garment_path()),
-        &params,
-    )?;
+    let scene = default_scene(&params)?;
     let layered = bake_layered(&scene.body, params.epsilon_m, params.map_size)?;
-    // slab 0 is the two-map bake (the layered bake's own test checks it on a convex body)
-    let two = layered.slabs[0].clone();
+    // the two-map bake itself (slab 0 differs from it where a ray has several intervals)
+    let two = bake_cpu(&scene.body, params.epsilon_m, params.map_size)?;
     let particles = scene.cloth.len();
     let mut pipe = Pipeline::new(scene.cloth, &params);
     pipe.weld = scene.weld;

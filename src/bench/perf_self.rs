@@ -3,8 +3,11 @@
 //! counters (`StageCounters::self_ms` against `accepted_ms`).
 
 use super::perf::{PerfConfig, PerfRow};
-use super::perf_scene::drape_default;
+use super::perf_scene::default_scene;
+use crate::bake::bake_cpu;
 use crate::params::SimParams;
+use crate::sim::Simulation;
+use std::time::Instant;
 
 /// Self-collision thickness measured, metres (3 mm at the default 1 cm spacing).
 pub const THICKNESS_M: f32 = 0.003;
@@ -20,15 +23,21 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
             self_thickness_m: thickness,
             ..defaults.clone()
         };
-        let d = drape_default(&params, frames, false)?;
-        let st = d.stages;
+        let scene = default_scene(&params)?;
+        let maps = bake_cpu(&scene.body, params.epsilon_m, params.map_size)?;
+        let particles = scene.cloth.len();
+        let mut sim = Simulation::new(scene.cloth, maps, params.clone());
+        sim.weld = scene.weld;
+        let t0 = Instant::now();
+        for _ in 0..frames {
+            sim.step_frame();
+        }
+        let wall_s = t0.elapsed().as_secs_f64();
+        let st = sim.totals.stages;
         let share = 100.0 * st.self_ms / st.accepted_ms().max(1e-9);
         rows.push(PerfRow {
             area: "self".into(),
-            case: format!(
-                "mannequin + tshirt, {} particles, {frames} frames",
-                d.particles
-            ),
+            case: format!("mannequin + tshirt, {particles} particles, {frames} frames"),
             variant: if thickness > 0.0 {
                 format!("self-collision on, {} mm", thickness * 1e3)
             } else {
@@ -37,11 +46,11 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
             threads: rayon::current_num_threads(),
             items: frames as u64,
             unit: "frame".into(),
-            median_s: d.wall_s,
+            median_s: wall_s,
             reps: 1,
             note: format!(
                 "self stage {:.1} ms = {share:.1} % of the stages' time; {} passes over {} steps, {} self-contacts",
-                st.self_ms, st.self_passes, d.steps, st.self_contacts
+                st.self_ms, st.self_passes, sim.totals.steps, st.self_contacts
             ),
         });
     }

@@ -378,16 +378,9 @@ impl LayeredMaps {
                     b
                 },
             )
-            .reduce(
-                || Aabb::EMPTY,
-                |a, b| Aabb {
-                    min: a.min.min(b.min),
-                    max: a.max.max(b.max),
-                },
-            );
+            .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
         for (j, slab) in self.slabs.iter().enumerate().skip(1) {
-            let bx = &self.boxes[j];
-            if !steps.is_valid() || steps.min.cmpgt(bx.max).any() || steps.max.cmplt(bx.min).any() {
+            if !steps.overlaps(&self.boxes[j]) {
                 continue;
             }
             let idx: Vec<usize> = (0..pos.len())

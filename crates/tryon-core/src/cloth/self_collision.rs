@@ -33,10 +33,10 @@ use rayon::prelude::*;
 /// A pass is due once the summed relative motion since the last one (per step, twice the
 /// largest departure of a particle's step from the mean step: a bound on how far any two
 /// particles approached each other) reaches this many thicknesses, so no pair can pass through
-/// the thickness layer between passes. Measured on the default t-shirt
-/// (`tryon perf --only self`): a bound of 2 or 4 (a pair may cross between passes, and the
-/// anchor-side test must then push it back) costs half the passes or fewer but lets the
-/// fold test's sheet pass through itself (4 and 7 intersecting pairs).
+/// the thickness layer between passes. Looser bounds let the fold test's sheet
+/// (`tests/self_collision.rs`) pass through itself: 17 intersecting pairs at 2 relative
+/// thicknesses; 4 and 7 with 2 and 4 thicknesses of the largest (absolute) step, which the
+/// default t-shirt's quick `tryon perf --only self` ran with 157 and 106 passes against 476 here.
 pub const PASS_MOTION: f32 = 1.0;
 
 /// Cosine of the normal-cone half angle under which a cloth counts as flat (60°).
@@ -66,7 +66,8 @@ pub struct TriangleGrid {
     /// Bucket `b` lists `entries[start[b]..start[b + 1]]`; the bucket count is a power of two.
     start: Vec<u32>,
     entries: Vec<Entry>,
-    /// Each triangle's box, grown, metres.
+    /// Each triangle's box, grown, metres (copied into its listings so that a lookup streams
+    /// them; kept per triangle for [`TriangleGrid::bounds`]).
     boxes: Vec<(Vec3, Vec3)>,
     /// Scratch: each listing's bucket and triangle, in triangle order.
     keys: Vec<(u32, u32)>,
@@ -81,7 +82,8 @@ struct Entry {
 }
 
 /// Grid cells are this many times the mean (grown, swept) triangle box: measured on the
-/// default t-shirt's passes, 1.0 / 1.5 / 2.0 gave 7.8 / 5.5 / 4.8 ms builds and 7.8 / 7.6 / 8.1 ms
+/// default t-shirt's passes (quick `tryon perf --only self`, a pass every 4 thicknesses of the
+/// largest step, timed by a probe), 1.0 / 1.5 / 2.0 gave 7.8 / 5.5 / 4.8 ms builds and 7.8 / 7.6 / 8.1 ms
 /// queries (the mean edge alone: 21 / 12 ms).
 const CELL_PER_BOX: f32 = 1.5;
 
@@ -118,9 +120,7 @@ impl TriangleGrid {
             .sum::<f32>()
             / n;
         let cell_m = cell_m.max(CELL_PER_BOX * mean_box);
-        let mut b = crate::mesh::Aabb::from_points(pos);
-        let f = crate::mesh::Aabb::from_points(from);
-        (b.min, b.max) = (b.min.min(f.min), b.max.max(f.max));
+        let b = crate::mesh::Aabb::from_points(pos).union(&crate::mesh::Aabb::from_points(from));
         self.origin = b.min - Vec3::splat(grow_m + cell_m);
         // keep every cell index inside the key's bits, whatever the cloth's extent
         let extent = (b.max - b.min).max_element() + 2.0 * (grow_m + cell_m);

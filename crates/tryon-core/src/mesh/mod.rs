@@ -35,6 +35,19 @@ impl Aabb {
         self.max = self.max.max(p);
     }
 
+    /// The smallest box holding both boxes.
+    pub fn union(&self, o: &Aabb) -> Aabb {
+        Aabb {
+            min: self.min.min(o.min),
+            max: self.max.max(o.max),
+        }
+    }
+
+    /// True when the two boxes share a point (touching counts); false when either is empty.
+    pub fn overlaps(&self, o: &Aabb) -> bool {
+        self.min.cmple(o.max).all() && o.min.cmple(self.max).all()
+    }
+
     /// Box enlarged by `pad` metres on every side.
     pub fn padded(&self, pad: f32) -> Aabb {
         Aabb {
@@ -183,4 +196,26 @@ pub fn vertex_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
         }
     }
     acc.into_iter().map(|n| n.normalize_or(Vec3::Y)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn union_holds_both_and_overlap_needs_a_shared_point() {
+        let a = Aabb::from_points(&[Vec3::ZERO, Vec3::ONE]);
+        let b = Aabb::from_points(&[Vec3::splat(2.0), Vec3::splat(3.0)]);
+        let u = a.union(&b);
+        assert_eq!((u.min, u.max), (Vec3::ZERO, Vec3::splat(3.0)));
+        assert!(!a.overlaps(&b) && !b.overlaps(&a));
+        assert!(a.overlaps(&u) && u.overlaps(&b));
+        // touching faces share a point
+        let c = Aabb::from_points(&[Vec3::new(1.0, 0.0, 0.0), Vec3::new(2.0, 1.0, 1.0)]);
+        assert!(a.overlaps(&c));
+        // the empty box meets nothing, and is the union's identity
+        assert!(!Aabb::EMPTY.overlaps(&u) && !u.overlaps(&Aabb::EMPTY));
+        let e = Aabb::EMPTY.union(&a);
+        assert_eq!((e.min, e.max), (a.min, a.max));
+    }
 }
