@@ -350,32 +350,59 @@ fn have(cmd: &str) -> bool {
         .is_ok_and(|s| s.success())
 }
 
-/// Starts Xvfb on a display number free for this test process (`offset` tells two tests of
-/// one process apart) and waits for its socket; returns the server and the display name.
-fn start_xvfb(offset: u32) -> (std::process::Child, String) {
+/// A virtual X server for one test, stopped (SIGTERM, so that it removes its lock and socket)
+/// when dropped, also when the test fails.
+struct Xvfb {
+    child: std::process::Child,
+    /// Its standard output, kept open (the display number was read from it).
+    _out: Option<std::io::BufReader<std::process::ChildStdout>>,
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let pid = self.child.id().to_string();
+        let term = std::process::Command::new("kill").arg(&pid).status();
+        if !term.is_ok_and(|s| s.success()) {
+            let _ = self.child.kill();
+        }
+        let _ = self.child.wait();
+    }
+}
+
+/// Starts Xvfb on a display it finds free itself (`-displayfd`: it writes the number once it
+/// accepts connections, so a stale socket of an earlier run can neither collide nor fool a
+/// wait); returns the server and the display name.
+fn start_xvfb() -> (Xvfb, String) {
+    use std::io::BufRead;
     use std::process::{Command, Stdio};
-    let display = format!(":{}", 90 + (std::process::id() % 400) * 2 + offset);
-    let xvfb = Command::new("Xvfb")
+    let mut child = Command::new("Xvfb")
         .args([
-            display.as_str(),
+            "-displayfd",
+            "1",
             "-screen",
             "0",
             "1600x960x24",
             "-nolisten",
             "tcp",
         ])
-        .stdout(Stdio::null())
+        .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
         .expect("start Xvfb");
-    let socket = format!("/tmp/.X11-unix/X{}", &display[1..]);
-    for _ in 0..50 {
-        if std::path::Path::new(&socket).exists() {
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(100));
+    let mut line = String::new();
+    let mut out = child.stdout.take().map(std::io::BufReader::new);
+    if let Some(out) = out.as_mut() {
+        let _ = out.read_line(&mut line);
     }
-    (xvfb, display)
+    let n: u32 = match line.trim().parse() {
+        Ok(n) => n,
+        Err(_) => {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("Xvfb did not report a display (it printed {line:?})");
+        }
+    };
+    (Xvfb { child, _out: out }, format!(":{n}"))
 }
 
 /// Xvfb and ImageMagick are there (else: a notice, or a failure under CI).
@@ -403,7 +430,7 @@ fn app_runs_under_xvfb() {
     if test_gpu().is_none() {
         return;
     }
-    let (mut xvfb, display) = start_xvfb(0);
+    let (xvfb, display) = start_xvfb();
     let tmp = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("app-test");
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).expect("tmp dir");
@@ -435,8 +462,7 @@ fn app_runs_under_xvfb() {
         ])
         .status();
     let status = child.wait().expect("viewer exit");
-    let _ = xvfb.kill();
-    let _ = xvfb.wait();
+    drop(xvfb);
     assert!(status.success(), "the viewer failed: {status}");
     assert!(import.is_ok_and(|s| s.success()), "screenshot failed");
     let img = image::open(&shot).expect("read screenshot").to_rgba8();
@@ -495,7 +521,7 @@ fn app_scripted_session_under_xvfb() {
     if !have_display_tools("the scripted app test") || test_gpu().is_none() {
         return;
     }
-    let (mut xvfb, display) = start_xvfb(1);
+    let (xvfb, display) = start_xvfb();
     let tmp = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("app-script");
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).expect("tmp dir");
@@ -528,8 +554,7 @@ fn app_scripted_session_under_xvfb() {
         .env("TRYON_EXIT_AFTER_S", "400")
         .output()
         .expect("start the viewer");
-    let _ = xvfb.kill();
-    let _ = xvfb.wait();
+    drop(xvfb);
     let log = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "the viewer failed: {log}");
     let s0 = state(&tmp.join("s0.json"));
@@ -595,7 +620,7 @@ fn app_realtime_settle_fabric_colour_under_xvfb() {
     if !have_display_tools("the real-time app test") || test_gpu().is_none() {
         return;
     }
-    let (mut xvfb, display) = start_xvfb(2);
+    let (xvfb, display) = start_xvfb();
     let tmp = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("app-realtime");
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).expect("tmp dir");
@@ -625,8 +650,7 @@ fn app_realtime_settle_fabric_colour_under_xvfb() {
         .env("TRYON_EXIT_AFTER_S", "400")
         .output()
         .expect("start the viewer");
-    let _ = xvfb.kill();
-    let _ = xvfb.wait();
+    drop(xvfb);
     let log = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "the viewer failed: {log}");
     let (s0, s1) = (state(&tmp.join("s0.json")), state(&tmp.join("s1.json")));
@@ -644,8 +668,14 @@ fn app_realtime_settle_fabric_colour_under_xvfb() {
         sim <= wall + lag_s + 3.0 * frame_s,
         "the simulation ran ahead of the wall clock: {sim} s simulated in {wall} s"
     );
+    // the factor is measured over the last `RATE_WINDOW`, which may hold that caught-up lag
+    let window_s = tryon::app::worker::RATE_WINDOW.as_secs_f64();
     let rate = f(&s1["realtime_factor"]);
-    assert!(rate > 0.0 && rate <= 1.1, "real-time factor {rate}: {s1}");
+    let rate_max = 1.0 + (lag_s + 3.0 * frame_s) / (window_s - 3.0 * frame_s);
+    assert!(
+        rate > 0.0 && rate <= rate_max,
+        "real-time factor {rate} (at most {rate_max}): {s1}"
+    );
     assert!(s1["iterations"].as_u64().is_some_and(|i| i >= 1), "{s1}");
     assert_eq!(s1["integrator"], s1["params"]["integrator"], "{s1}");
     // Settle now ran until rest and said so
@@ -704,7 +734,7 @@ fn app_xdotool_drag_moves_the_cloth_under_xvfb() {
         eprintln!("NOTICE: skipping the xdotool drag test: install xdotool");
         return;
     }
-    let (mut xvfb, display) = start_xvfb(3);
+    let (xvfb, display) = start_xvfb();
     let tmp = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("app-xdotool");
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).expect("tmp dir");
@@ -781,8 +811,7 @@ fn app_xdotool_drag_moves_the_cloth_under_xvfb() {
     std::thread::sleep(std::time::Duration::from_millis(1500));
     xdo(&["mouseup".into(), "1".into()]);
     let status = child.wait().expect("viewer exit");
-    let _ = xvfb.kill();
-    let _ = xvfb.wait();
+    drop(xvfb);
     assert!(status.success(), "the viewer failed: {status}");
     let last = state(&s1);
     let (p0, p1) = (

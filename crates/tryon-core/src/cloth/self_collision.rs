@@ -192,6 +192,21 @@ impl TriangleGrid {
     /// the low corner of the two boxes' overlap.
     pub fn for_each_overlap(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(u32)) {
         let (cl, ch) = (self.cell(lo), self.cell(hi));
+        if cl == ch {
+            // a query inside one cell (most: a particle's step is far smaller than a cell):
+            // every box it meets touches this cell, so is listed in its bucket, and a
+            // triangle's listings in one bucket are side by side, so no reference cell is needed
+            let list = self.bucket_of(cl);
+            for (k, e) in list.iter().enumerate() {
+                if k > 0 && list[k - 1].tri == e.tri {
+                    continue;
+                }
+                if lo.cmple(e.hi).all() && e.lo.cmple(hi).all() {
+                    f(e.tri);
+                }
+            }
+            return;
+        }
         for x in cl[0]..=ch[0] {
             for y in cl[1]..=ch[1] {
                 for z in cl[2]..=ch[2] {
@@ -627,6 +642,54 @@ mod tests {
             Vec3::new(0.2, 1.2, dz),
         ];
         Cloth::from_mesh(pos, vec![[0, 1, 2], [3, 4, 5]], 0.1)
+    }
+
+    /// The grid's overlap query against every box tested one by one: small queries (inside one
+    /// cell, the fast path) and large ones (many cells, the reference-cell rule) each yield every
+    /// overlapping triangle exactly once, on swept, grown boxes of random triangles.
+    #[test]
+    fn grid_overlaps_match_a_brute_force_scan() {
+        let mut seed = 0x2545_f491_u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut v = || Vec3::new(rnd(), rnd(), rnd());
+        let n = 300;
+        let from: Vec<Vec3> = (0..3 * n).map(|_| v()).collect();
+        let pos: Vec<Vec3> = from.iter().map(|p| *p + 0.05 * (v() - 0.5)).collect();
+        // small triangles: each corner near the first
+        let (pos, from): (Vec<Vec3>, Vec<Vec3>) = (0..3 * n)
+            .map(|i| {
+                let a = i - i % 3;
+                (
+                    pos[a] + 0.1 * (pos[i] - pos[a]),
+                    from[a] + 0.1 * (from[i] - from[a]),
+                )
+            })
+            .unzip();
+        let tris: Vec<[u32; 3]> = (0..n as u32)
+            .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
+            .collect();
+        let mut grid = TriangleGrid::default();
+        grid.build(&pos, &from, &tris, 0.003, 0.01);
+        for q in 0..400 {
+            let size = if q % 2 == 0 { 0.002 } else { 0.3 };
+            let lo = v();
+            let hi = lo + size * v();
+            let mut got = Vec::new();
+            grid.for_each_overlap(lo, hi, |t| got.push(t));
+            let want: Vec<u32> = (0..n as u32)
+                .filter(|&t| {
+                    let (blo, bhi) = grid.bounds(t);
+                    lo.cmple(bhi).all() && blo.cmple(hi).all()
+                })
+                .collect();
+            got.sort_unstable();
+            assert_eq!(got, want, "query {q}: {lo} .. {hi}");
+        }
     }
 
     #[test]
