@@ -549,6 +549,11 @@ impl WindowState {
         if actions.press.is_some() {
             self.ui.press = actions.press.clone();
         }
+        if actions.window_shot.is_some() {
+            // a scripted picture of the window shows the app, not the previous picture's
+            // "screenshot saved" notice (the panels are drawn below, after this)
+            self.model.info = None;
+        }
         let (out, cmds) = self.commands(raw, actions.focus.clone());
         self.apply(cmds, &actions);
         let ui_ms = t_poll.elapsed().as_secs_f64() * 1e3 - poll_ms;
