@@ -19,6 +19,7 @@ pub mod perf_integrator;
 pub mod perf_layers;
 pub mod perf_scene;
 pub mod perf_self;
+pub mod perf_side;
 pub mod plot;
 pub mod queries;
 pub mod run;

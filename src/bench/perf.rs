@@ -12,7 +12,7 @@ use std::time::Instant;
 /// One measured variant of one case.
 #[derive(Debug, Clone, Serialize)]
 pub struct PerfRow {
-    /// Area (`collide`, `cloth`, `bake`, `integrator`, `drape`, `self`, `layers`).
+    /// Area (`collide`, `cloth`, `bake`, `integrator`, `drape`, `self`, `layers`, `side`).
     pub area: String,
     /// The scene or input (`ours 20k`, `bunny 1024`, ...).
     pub case: String,
@@ -89,6 +89,7 @@ pub const AREAS: &[(&str, AreaFn)] = &[
     ("drape", super::perf_drape::run),
     ("self", super::perf_self::run),
     ("layers", super::perf_layers::run),
+    ("side", super::perf_side::run),
 ];
 
 /// Runs the selected areas and returns every row.

@@ -1,0 +1,206 @@
+//! `tryon perf` area `side`: would a third (side) camera pair pay? Points just inside and just
+//! outside each body, judged by the exact mesh judge, are tested with the front/back layered
+//! maps and with layered maps baked from the side (the body turned 90° about the vertical);
+//! the rows give what each misses, what the two together miss, the false hits the side view
+//! would add, and the side bake's cost.
+
+use super::perf::{PerfConfig, PerfRow};
+use crate::bake::layers::{bake_layered, LayeredMaps};
+use crate::mesh::exact::ExactBody;
+use crate::mesh::import::Units;
+use crate::mesh::TriMesh;
+use glam::{Quat, Vec3};
+use std::time::Instant;
+
+/// Map size of both views, pixels (the figure is at 1024).
+pub const MAP_SIZE: u32 = 1024;
+
+/// Depths of the probe points under the body surface, metres; the outside points lie this far
+/// beyond the ε offset (the maps' surface), at least 0.5 mm clear of it by the exact distance.
+const DEPTH_M: (f32, f32) = (0.001, 0.010);
+
+/// Runs the area on the bundled mannequin and, where `cfg.data` holds them, the MakeHuman
+/// bodies.
+pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
+    let eps = crate::params::SimParams::default().epsilon_m;
+    let mut bodies = vec![("mannequin".to_string(), crate::scene::default_avatar_path())];
+    for name in ["makehuman-male", "makehuman-female"] {
+        let p = cfg.data.join("avatars").join(format!("{name}.glb"));
+        if p.exists() {
+            bodies.push((name.to_string(), p));
+        } else {
+            eprintln!("NOTICE: perf side: {} not found, skipped", p.display());
+        }
+    }
+    let points = if cfg.quick { 20_000 } else { 200_000 };
+    let mut rows = Vec::new();
+    for (name, path) in bodies {
+        let body = crate::scene::load_avatar(&path, Units::M)?.mesh;
+        rows.extend(measure(&name, &body, eps, points)?);
+    }
+    Ok(rows)
+}
+
+/// The body turned a quarter turn about +y (its side faces the front camera).
+fn turn() -> Quat {
+    Quat::from_rotation_y(std::f32::consts::FRAC_PI_2)
+}
+
+fn turned(body: &TriMesh) -> TriMesh {
+    let q = turn();
+    TriMesh::new(
+        body.positions.iter().map(|&p| q * p).collect(),
+        body.triangles.clone(),
+    )
+}
+
+/// Area-weighted surface samples pushed along the face normal by a depth in [`DEPTH_M`]
+/// (`sign` −1: inside; +1: outside, beyond `eps_m` more), kept where the exact judge agrees
+/// (inside; or outside and farther than `eps_m` + 0.5 mm from the surface); deterministic.
+fn probes(body: &TriMesh, exact: &ExactBody, n: usize, sign: f32, eps_m: f32) -> Vec<Vec3> {
+    let areas: Vec<f32> = body
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| body.positions[i as usize]);
+            0.5 * (b - a).cross(c - a).length()
+        })
+        .collect();
+    let total: f32 = areas.iter().sum();
+    let mut seed = 0x9e37_79b9_u64 ^ (n as u64) ^ ((sign > 0.0) as u64) << 33;
+    let mut rnd = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 40) as f32 / (1u64 << 24) as f32
+    };
+    // cumulative areas for sampling a triangle in proportion to its area
+    let mut cum = Vec::with_capacity(areas.len());
+    let mut s = 0.0;
+    for a in &areas {
+        s += a;
+        cum.push(s);
+    }
+    let mut out = Vec::with_capacity(n);
+    let mut tries = 0;
+    while out.len() < n && tries < 4 * n {
+        tries += 1;
+        let r = rnd() * total;
+        let t = cum.partition_point(|&c| c < r).min(cum.len() - 1);
+        let [a, b, c] = body.triangles[t].map(|i| body.positions[i as usize]);
+        let nrm = (b - a).cross(c - a).normalize_or_zero();
+        if nrm == Vec3::ZERO {
+            continue;
+        }
+        let (mut u, mut v) = (rnd(), rnd());
+        if u + v > 1.0 {
+            (u, v) = (1.0 - u, 1.0 - v);
+        }
+        let mut depth = DEPTH_M.0 + rnd() * (DEPTH_M.1 - DEPTH_M.0);
+        if sign > 0.0 {
+            depth += eps_m;
+        }
+        let p = a + u * (b - a) + v * (c - a) + sign * depth * nrm;
+        let keep = if sign < 0.0 {
+            exact.is_inside(p)
+        } else {
+            !exact.is_inside(p) && exact.distance(p) > eps_m + 0.0005
+        };
+        if keep {
+            out.push(p);
+        }
+    }
+    out
+}
+
+fn measure(name: &str, body: &TriMesh, eps: f32, n: usize) -> anyhow::Result<Vec<PerfRow>> {
+    let exact = ExactBody::new(body);
+    let t0 = Instant::now();
+    let front = bake_layered(body, eps, MAP_SIZE)?;
+    let front_s = t0.elapsed().as_secs_f64();
+    let side_body = turned(body);
+    let t0 = Instant::now();
+    let side = bake_layered(&side_body, eps, MAP_SIZE)?;
+    let side_s = t0.elapsed().as_secs_f64();
+    let q = turn();
+    let judge =
+        |maps: &LayeredMaps, turned: bool, p: Vec3| maps.is_inside(if turned { q * p } else { p });
+    let inside = probes(body, &exact, n, -1.0, eps);
+    let outside = probes(body, &exact, n, 1.0, eps);
+    let pct = |k: usize, of: usize| 100.0 * k as f64 / of.max(1) as f64;
+    // inside points the maps call outside (missed), outside points they call inside (false)
+    let (mut miss_f, mut miss_s, mut miss_both) = (0, 0, 0);
+    // where the front/back misses are: the feet (lowest tenth of the body's height)
+    let b = crate::mesh::Aabb::from_points(&body.positions);
+    let feet_y = b.min.y + 0.1 * (b.max.y - b.min.y);
+    let mut miss_f_feet = 0;
+    for &p in &inside {
+        let (f, s) = (judge(&front, false, p), judge(&side, true, p));
+        miss_f += !f as usize;
+        miss_f_feet += (!f && p.y < feet_y) as usize;
+        miss_s += !s as usize;
+        miss_both += (!f && !s) as usize;
+    }
+    let (mut false_f, mut false_s, mut false_either) = (0, 0, 0);
+    for &p in &outside {
+        let (f, s) = (judge(&front, false, p), judge(&side, true, p));
+        false_f += f as usize;
+        false_s += s as usize;
+        false_either += (f || s) as usize;
+    }
+    let case = format!(
+        "{name}, {} points {}-{} mm inside the body, {} points {}-{} mm outside its ε offset, map {MAP_SIZE}",
+        inside.len(),
+        DEPTH_M.0 * 1e3,
+        DEPTH_M.1 * 1e3,
+        outside.len(),
+        DEPTH_M.0 * 1e3,
+        DEPTH_M.1 * 1e3
+    );
+    let row = |variant: &str, s: f64, note: String| PerfRow {
+        area: "side".into(),
+        case: case.clone(),
+        variant: variant.into(),
+        threads: rayon::current_num_threads(),
+        items: 1,
+        unit: "bake".into(),
+        median_s: s,
+        reps: 1,
+        note,
+    };
+    Ok(vec![
+        row(
+            "front/back layered maps",
+            front_s,
+            format!(
+                "missed {:.3} % of the inside points ({} of the {} misses in the lowest tenth of the body: the feet), false hits on {:.3} % of the outside ones; {} slabs",
+                pct(miss_f, inside.len()),
+                miss_f_feet,
+                miss_f,
+                pct(false_f, outside.len()),
+                front.slabs.len()
+            ),
+        ),
+        row(
+            "side layered maps",
+            side_s,
+            format!(
+                "missed {:.3} %, false {:.3} %; {} slabs",
+                pct(miss_s, inside.len()),
+                pct(false_s, outside.len()),
+                side.slabs.len()
+            ),
+        ),
+        row(
+            "either view says inside (time: both bakes)",
+            front_s + side_s,
+            format!(
+                "missed {:.3} % ({} of the front/back view's {} misses caught), false {:.3} %",
+                pct(miss_both, inside.len()),
+                miss_f - miss_both,
+                miss_f,
+                pct(false_either, outside.len())
+            ),
+        ),
+    ])
+}
