@@ -110,3 +110,39 @@ fn a_sheet_over_a_hand_in_front_of_a_torso_ends_outside_and_falls_into_the_gap()
         "the layered sheet sinks into the gap ({low_layered} m) below the two-map hull ({low_two} m)"
     );
 }
+
+/// The side camera question of issue 17 (`tryon perf --only side`), as a property: on the
+/// MakeHuman male, points 1-10 mm under the skin that the front/back layered maps call
+/// outside are mostly seen inside by maps baked from the side, so the two views together miss
+/// at most a tenth as many; on the bundled mannequin the front/back maps miss none. Exact
+/// judge; skips with a notice when the shared data is absent.
+#[test]
+fn a_side_view_sees_inside_where_the_front_and_back_maps_do_not() {
+    use tryon::bench::perf_side::side_figures;
+    let eps = SimParams::default().epsilon_m;
+    let mannequin = tryon::scene::load_avatar(
+        &tryon::scene::default_avatar_path(),
+        tryon::mesh::import::Units::M,
+    )
+    .expect("the bundled mannequin")
+    .mesh;
+    let (m, _, _) = side_figures(&mannequin, eps, 1024, 4000).expect("mannequin");
+    assert!(m.inside > 3000 && m.outside > 3000, "{m:?}");
+    assert_eq!(m.missed_front, 0, "{m:?}");
+    let male = tryon::bench::queries::default_data_dir().join("avatars/makehuman-male.glb");
+    if !male.exists() {
+        eprintln!(
+            "NOTICE: skipping the MakeHuman half: {} not found",
+            male.display()
+        );
+        return;
+    }
+    let body = tryon::scene::load_avatar(&male, tryon::mesh::import::Units::M)
+        .expect("the MakeHuman male")
+        .mesh;
+    let (f, _, _) = side_figures(&body, eps, 1024, 4000).expect("MakeHuman male");
+    eprintln!("mannequin {m:?}\nMakeHuman male {f:?}");
+    assert!(f.missed_both * 10 <= f.missed_front, "{f:?}");
+    // and the side view adds few false hits: at most 0.5 % of the outside points more
+    assert!((f.false_either - f.false_front) * 200 <= f.outside, "{f:?}");
+}

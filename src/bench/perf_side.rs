@@ -113,47 +113,85 @@ fn probes(body: &TriMesh, exact: &ExactBody, n: usize, sign: f32, eps_m: f32) ->
     out
 }
 
-fn measure(name: &str, body: &TriMesh, eps: f32, n: usize) -> anyhow::Result<Vec<PerfRow>> {
+/// What the two views see of the probe points ([`side_figures`]): counts of points.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SideFigures {
+    /// Probe points inside the body (by the exact judge).
+    pub inside: usize,
+    /// Probe points outside its ε offset (by the exact judge).
+    pub outside: usize,
+    /// Inside points the front/back maps call outside.
+    pub missed_front: usize,
+    /// Inside points the side maps call outside.
+    pub missed_side: usize,
+    /// Inside points both views call outside.
+    pub missed_both: usize,
+    /// Of `missed_front`, those in the lowest tenth of the body (the feet).
+    pub missed_front_feet: usize,
+    /// Outside points the front/back maps call inside.
+    pub false_front: usize,
+    /// Outside points the side maps call inside.
+    pub false_side: usize,
+    /// Outside points either view calls inside.
+    pub false_either: usize,
+    /// Slabs of the front/back and of the side layered bake.
+    pub slabs: (usize, usize),
+}
+
+/// Bakes `body`'s layered maps from the front and from the side (`map_size` pixels, offset
+/// `eps_m`), and tests up to `n` probe points on each side of the surface with both; also
+/// returns the two bakes' wall times, seconds.
+pub fn side_figures(
+    body: &TriMesh,
+    eps_m: f32,
+    map_size: u32,
+    n: usize,
+) -> anyhow::Result<(SideFigures, f64, f64)> {
     let exact = ExactBody::new(body);
     let t0 = Instant::now();
-    let front = bake_layered(body, eps, MAP_SIZE)?;
+    let front = bake_layered(body, eps_m, map_size)?;
     let front_s = t0.elapsed().as_secs_f64();
-    let side_body = turned(body);
     let t0 = Instant::now();
-    let side = bake_layered(&side_body, eps, MAP_SIZE)?;
+    let side = bake_layered(&turned(body), eps_m, map_size)?;
     let side_s = t0.elapsed().as_secs_f64();
     let q = turn();
     let judge =
         |maps: &LayeredMaps, turned: bool, p: Vec3| maps.is_inside(if turned { q * p } else { p });
-    let inside = probes(body, &exact, n, -1.0, eps);
-    let outside = probes(body, &exact, n, 1.0, eps);
-    let pct = |k: usize, of: usize| 100.0 * k as f64 / of.max(1) as f64;
-    // inside points the maps call outside (missed), outside points they call inside (false)
-    let (mut miss_f, mut miss_s, mut miss_both) = (0, 0, 0);
-    // where the front/back misses are: the feet (lowest tenth of the body's height)
+    let inside = probes(body, &exact, n, -1.0, eps_m);
+    let outside = probes(body, &exact, n, 1.0, eps_m);
     let b = crate::mesh::Aabb::from_points(&body.positions);
     let feet_y = b.min.y + 0.1 * (b.max.y - b.min.y);
-    let mut miss_f_feet = 0;
+    let mut f = SideFigures {
+        inside: inside.len(),
+        outside: outside.len(),
+        slabs: (front.slabs.len(), side.slabs.len()),
+        ..Default::default()
+    };
     for &p in &inside {
-        let (f, s) = (judge(&front, false, p), judge(&side, true, p));
-        miss_f += !f as usize;
-        miss_f_feet += (!f && p.y < feet_y) as usize;
-        miss_s += !s as usize;
-        miss_both += (!f && !s) as usize;
+        let (a, s) = (judge(&front, false, p), judge(&side, true, p));
+        f.missed_front += !a as usize;
+        f.missed_front_feet += (!a && p.y < feet_y) as usize;
+        f.missed_side += !s as usize;
+        f.missed_both += (!a && !s) as usize;
     }
-    let (mut false_f, mut false_s, mut false_either) = (0, 0, 0);
     for &p in &outside {
-        let (f, s) = (judge(&front, false, p), judge(&side, true, p));
-        false_f += f as usize;
-        false_s += s as usize;
-        false_either += (f || s) as usize;
+        let (a, s) = (judge(&front, false, p), judge(&side, true, p));
+        f.false_front += a as usize;
+        f.false_side += s as usize;
+        f.false_either += (a || s) as usize;
     }
+    Ok((f, front_s, side_s))
+}
+
+fn measure(name: &str, body: &TriMesh, eps: f32, n: usize) -> anyhow::Result<Vec<PerfRow>> {
+    let (f, front_s, side_s) = side_figures(body, eps, MAP_SIZE, n)?;
+    let pct = |k: usize, of: usize| 100.0 * k as f64 / of.max(1) as f64;
     let case = format!(
         "{name}, {} points {}-{} mm inside the body, {} points {}-{} mm outside its ε offset, map {MAP_SIZE}",
-        inside.len(),
+        f.inside,
         DEPTH_M.0 * 1e3,
         DEPTH_M.1 * 1e3,
-        outside.len(),
+        f.outside,
         DEPTH_M.0 * 1e3,
         DEPTH_M.1 * 1e3
     );
@@ -174,11 +212,11 @@ fn measure(name: &str, body: &TriMesh, eps: f32, n: usize) -> anyhow::Result<Vec
             front_s,
             format!(
                 "missed {:.3} % of the inside points ({} of the {} misses in the lowest tenth of the body: the feet), false hits on {:.3} % of the outside ones; {} slabs",
-                pct(miss_f, inside.len()),
-                miss_f_feet,
-                miss_f,
-                pct(false_f, outside.len()),
-                front.slabs.len()
+                pct(f.missed_front, f.inside),
+                f.missed_front_feet,
+                f.missed_front,
+                pct(f.false_front, f.outside),
+                f.slabs.0
             ),
         ),
         row(
@@ -186,9 +224,9 @@ fn measure(name: &str, body: &TriMesh, eps: f32, n: usize) -> anyhow::Result<Vec
             side_s,
             format!(
                 "missed {:.3} %, false {:.3} %; {} slabs",
-                pct(miss_s, inside.len()),
-                pct(false_s, outside.len()),
-                side.slabs.len()
+                pct(f.missed_side, f.inside),
+                pct(f.false_side, f.outside),
+                f.slabs.1
             ),
         ),
         row(
@@ -196,10 +234,10 @@ fn measure(name: &str, body: &TriMesh, eps: f32, n: usize) -> anyhow::Result<Vec
             front_s + side_s,
             format!(
                 "missed {:.3} % ({} of the front/back view's {} misses caught), false {:.3} %",
-                pct(miss_both, inside.len()),
-                miss_f - miss_both,
-                miss_f,
-                pct(false_either, outside.len())
+                pct(f.missed_both, f.inside),
+                f.missed_front - f.missed_both,
+                f.missed_front,
+                pct(f.false_either, f.outside)
             ),
         ),
     ])
