@@ -1,6 +1,8 @@
 //! `tryon perf`: throughput of the hot paths (collision, cloth solver, CPU bake, integrators,
 //! drape to rest), each optimised path measured side by side with the straightforward one in
-//! the same process run, so that ratios hold on a noisy shared machine.
+//! the same process run, so that ratios hold on a noisy shared machine; and the measurements
+//! behind three choices (`self`: self-collision's share of the frame, `layers`: the layered
+//! maps' cost, `side`: what a side camera pair would see).
 //!
 //! Each area lives in its own `perf_*` module and returns [`PerfRow`]s; [`run_perf`] collects
 //! them and [`markdown`] prints the table that BENCHMARKS.md quotes.
