@@ -58,29 +58,24 @@ fn turned(body: &TriMesh) -> TriMesh {
 /// (`sign` −1: inside; +1: outside, beyond `eps_m` more), kept where the exact judge agrees
 /// (inside; or outside and farther than `eps_m` + 0.5 mm from the surface); deterministic.
 fn probes(body: &TriMesh, exact: &ExactBody, n: usize, sign: f32, eps_m: f32) -> Vec<Vec3> {
-    let areas: Vec<f32> = body
-        .triangles
-        .iter()
-        .map(|t| {
-            let [a, b, c] = t.map(|i| body.positions[i as usize]);
-            0.5 * (b - a).cross(c - a).length()
-        })
-        .collect();
-    let total: f32 = areas.iter().sum();
-    let mut seed = 0x9e37_79b9_u64 ^ (n as u64) ^ ((sign > 0.0) as u64) << 33;
+    let mut seed = 0x9e37_79b9_u64 ^ (n as u64) ^ (((sign > 0.0) as u64) << 33);
     let mut rnd = move || {
         seed ^= seed << 13;
         seed ^= seed >> 7;
         seed ^= seed << 17;
         (seed >> 40) as f32 / (1u64 << 24) as f32
     };
-    // cumulative areas for sampling a triangle in proportion to its area
-    let mut cum = Vec::with_capacity(areas.len());
-    let mut s = 0.0;
-    for a in &areas {
-        s += a;
-        cum.push(s);
-    }
+    // cumulative triangle areas, for picking a triangle in proportion to its area
+    let cum: Vec<f32> = body
+        .triangles
+        .iter()
+        .scan(0.0f32, |s, t| {
+            let [a, b, c] = t.map(|i| body.positions[i as usize]);
+            *s += 0.5 * (b - a).cross(c - a).length();
+            Some(*s)
+        })
+        .collect();
+    let total = cum.last().copied().unwrap_or(0.0);
     let mut out = Vec::with_capacity(n);
     let mut tries = 0;
     while out.len() < n && tries < 4 * n {

@@ -366,6 +366,9 @@ impl LayeredMaps {
                 in_contact: &mut *in_contact,
             },
         );
+        if self.slabs.len() == 1 {
+            return stats;
+        }
         // the box of every free particle's step: a slab outside it is skipped with one test
         let steps = (0..pos.len())
             .into_par_iter()

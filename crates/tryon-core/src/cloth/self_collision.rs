@@ -192,21 +192,6 @@ impl TriangleGrid {
     /// the low corner of the two boxes' overlap.
     pub fn for_each_overlap(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(u32)) {
         let (cl, ch) = (self.cell(lo), self.cell(hi));
-        if cl == ch {
-            // a query inside one cell (most: a particle's step is far smaller than a cell):
-            // every box it meets touches this cell, so is listed in its bucket, and a
-            // triangle's listings in one bucket are side by side, so no reference cell is needed
-            let list = self.bucket_of(cl);
-            for (k, e) in list.iter().enumerate() {
-                if k > 0 && list[k - 1].tri == e.tri {
-                    continue;
-                }
-                if lo.cmple(e.hi).all() && e.lo.cmple(hi).all() {
-                    f(e.tri);
-                }
-            }
-            return;
-        }
         for x in cl[0]..=ch[0] {
             for y in cl[1]..=ch[1] {
                 for z in cl[2]..=ch[2] {
@@ -644,9 +629,10 @@ mod tests {
         Cloth::from_mesh(pos, vec![[0, 1, 2], [3, 4, 5]], 0.1)
     }
 
-    /// The grid's overlap query against every box tested one by one: small queries (inside one
-    /// cell, the fast path) and large ones (many cells, the reference-cell rule) each yield every
-    /// overlapping triangle exactly once, on swept, grown boxes of random triangles.
+    /// The grid's overlap query against every box tested one by one: small queries (mostly
+    /// inside one cell) and large ones (many cells, where the reference-cell rule removes the
+    /// repeats) each yield every overlapping triangle exactly once, on swept, grown boxes of
+    /// random triangles.
     #[test]
     fn grid_overlaps_match_a_brute_force_scan() {
         let mut seed = 0x2545_f491_u64;
