@@ -146,3 +146,88 @@ fn a_side_view_sees_inside_where_the_front_and_back_maps_do_not() {
     // and the side view adds few false hits: at most 0.5 % of the outside points more
     assert!((f.false_either - f.false_front) * 200 <= f.outside, "{f:?}");
 }
+
+/// The side view in the collision (issue 17): on the MakeHuman male, steps that end a few
+/// millimetres under an edge-on surface (points the front/back layered maps call outside and
+/// the exact judge inside), each starting beyond the ε offset straight out from the nearest
+/// surface point: with the front/back maps the swept test catches most, but about a quarter
+/// end inside by the exact judge (144 of 581 here); with the side view added, at most a tenth
+/// of those (8). The bundled mannequin, which the front/back maps see
+/// whole, gets no side view. Skips the MakeHuman half with a notice when the data is absent.
+#[test]
+fn the_side_view_stops_steps_the_front_and_back_maps_let_into_the_body() {
+    use tryon::bake::side::surface_probes;
+    use tryon::collide::{ContactParams, ParticleView};
+    let p = SimParams::default();
+    let eps = p.epsilon_m;
+    let mannequin = tryon::scene::load_avatar(
+        &tryon::scene::default_avatar_path(),
+        tryon::mesh::import::Units::M,
+    )
+    .expect("the bundled mannequin")
+    .mesh;
+    let mut m = bake_layered(&mannequin, eps, 1024).expect("bake");
+    assert!(!m.add_side_view(&mannequin).expect("side bake"));
+    let male = tryon::bench::queries::default_data_dir().join("avatars/makehuman-male.glb");
+    if !male.exists() {
+        eprintln!(
+            "NOTICE: skipping the MakeHuman half: {} not found",
+            male.display()
+        );
+        return;
+    }
+    let body = tryon::scene::load_avatar(&male, tryon::mesh::import::Units::M)
+        .expect("the MakeHuman male")
+        .mesh;
+    let front = bake_layered(&body, eps, 1024).expect("bake");
+    let mut both = front.clone();
+    assert!(both.add_side_view(&body).expect("side bake"));
+    let exact = ExactBody::new(&body);
+    let mut prev = Vec::new();
+    let mut pos = Vec::new();
+    for q in surface_probes(&body, 40_000, -1.0, eps) {
+        if front.is_inside(q) || !exact.is_inside(q) {
+            continue;
+        }
+        let Some(c) = exact.closest_point(q) else {
+            continue;
+        };
+        let out = (c - q).normalize_or_zero();
+        if out == Vec3::ZERO {
+            continue;
+        }
+        prev.push(c + (eps + 0.003) * out);
+        pos.push(q);
+    }
+    assert!(pos.len() > 200, "only {} missed points", pos.len());
+    let run = |maps: &tryon::bake::LayeredMaps| {
+        let mut x = pos.clone();
+        let mut v: Vec<Vec3> = x.iter().zip(&prev).map(|(a, b)| (*a - *b) * 60.0).collect();
+        let mut hit = vec![false; x.len()];
+        maps.collide(
+            &ContactParams::from(&p),
+            ParticleView {
+                prev: &prev,
+                pos: &mut x,
+                vel: &mut v,
+                pinned: &vec![false; pos.len()],
+                in_contact: &mut hit,
+            },
+        );
+        x.iter().filter(|&&q| exact.is_inside(q)).count()
+    };
+    let (inside_front, inside_both) = (run(&front), run(&both));
+    eprintln!(
+        "{} steps into the body: inside after the front/back collision {inside_front}, with the side view {inside_both}",
+        pos.len()
+    );
+    assert!(
+        inside_front * 10 > pos.len(),
+        "the front/back maps should leave a tenth inside"
+    );
+    assert!(
+        inside_both * 10 <= inside_front,
+        "the side view leaves {inside_both} of {} inside ({inside_front} without it)",
+        pos.len()
+    );
+}

@@ -76,7 +76,9 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
     let params = SimParams::default();
     let frames = if cfg.quick { 10 } else { 60 };
     let scene = default_scene(&params)?;
-    let layered = bake_layered(&scene.body, params.epsilon_m, params.map_size)?;
+    let mut layered = bake_layered(&scene.body, params.epsilon_m, params.map_size)?;
+    // as `tryon drape` bakes them: with the side view where the body needs one
+    let side = layered.add_side_view(&scene.body)?;
     // the two-map bake itself (slab 0 differs from it where a ray has several intervals)
     let two = bake_cpu(&scene.body, params.epsilon_m, params.map_size)?;
     let particles = scene.cloth.len();
@@ -123,7 +125,10 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
             String::new(),
         ),
         row(
-            format!("layered maps, {extra} extra layers"),
+            format!(
+                "layered maps, {extra} extra layers, {}",
+                if side { "a side view" } else { "no side view" }
+            ),
             layered_s,
             m.layered_contacts.load(Ordering::Relaxed),
             format!(

@@ -6,18 +6,15 @@
 
 use super::perf::{PerfConfig, PerfRow};
 use crate::bake::layers::{bake_layered, LayeredMaps};
+use crate::bake::side::{surface_probes, turn, turned, PROBE_DEPTH_M as DEPTH_M};
 use crate::mesh::exact::ExactBody;
 use crate::mesh::import::Units;
 use crate::mesh::TriMesh;
-use glam::{Quat, Vec3};
+use glam::Vec3;
 use std::time::Instant;
 
 /// Map size of both views, pixels (the figure is at 1024).
 pub const MAP_SIZE: u32 = 1024;
-
-/// Depths of the probe points under the body surface, metres; the outside points lie this far
-/// beyond the ε offset (the maps' surface), at least 0.5 mm clear of it by the exact distance.
-const DEPTH_M: (f32, f32) = (0.001, 0.010);
 
 /// Runs the area on the bundled mannequin and, where `cfg.data` holds them, the MakeHuman
 /// bodies.
@@ -41,71 +38,19 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
     Ok(rows)
 }
 
-/// The body turned a quarter turn about +y (its side faces the front camera).
-fn turn() -> Quat {
-    Quat::from_rotation_y(std::f32::consts::FRAC_PI_2)
-}
-
-fn turned(body: &TriMesh) -> TriMesh {
-    let q = turn();
-    TriMesh::new(
-        body.positions.iter().map(|&p| q * p).collect(),
-        body.triangles.clone(),
-    )
-}
-
-/// Area-weighted surface samples pushed along the face normal by a depth in [`DEPTH_M`]
-/// (`sign` −1: inside; +1: outside, beyond `eps_m` more), kept where the exact judge agrees
-/// (inside; or outside and farther than `eps_m` + 0.5 mm from the surface); deterministic.
+/// [`surface_probes`] kept where the exact judge agrees: inside (`sign` −1), or outside and
+/// farther than `eps_m` + 0.5 mm from the surface (`sign` +1).
 fn probes(body: &TriMesh, exact: &ExactBody, n: usize, sign: f32, eps_m: f32) -> Vec<Vec3> {
-    let mut seed = 0x9e37_79b9_u64 ^ (n as u64) ^ (((sign > 0.0) as u64) << 33);
-    let mut rnd = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 40) as f32 / (1u64 << 24) as f32
-    };
-    // cumulative triangle areas, for picking a triangle in proportion to its area
-    let cum: Vec<f32> = body
-        .triangles
-        .iter()
-        .scan(0.0f32, |s, t| {
-            let [a, b, c] = t.map(|i| body.positions[i as usize]);
-            *s += 0.5 * (b - a).cross(c - a).length();
-            Some(*s)
+    surface_probes(body, n, sign, eps_m)
+        .into_iter()
+        .filter(|&p| {
+            if sign < 0.0 {
+                exact.is_inside(p)
+            } else {
+                !exact.is_inside(p) && exact.distance(p) > eps_m + 0.0005
+            }
         })
-        .collect();
-    let total = cum.last().copied().unwrap_or(0.0);
-    let mut out = Vec::with_capacity(n);
-    let mut tries = 0;
-    while out.len() < n && tries < 4 * n {
-        tries += 1;
-        let r = rnd() * total;
-        let t = cum.partition_point(|&c| c < r).min(cum.len() - 1);
-        let [a, b, c] = body.triangles[t].map(|i| body.positions[i as usize]);
-        let nrm = (b - a).cross(c - a).normalize_or_zero();
-        if nrm == Vec3::ZERO {
-            continue;
-        }
-        let (mut u, mut v) = (rnd(), rnd());
-        if u + v > 1.0 {
-            (u, v) = (1.0 - u, 1.0 - v);
-        }
-        let mut depth = DEPTH_M.0 + rnd() * (DEPTH_M.1 - DEPTH_M.0);
-        if sign > 0.0 {
-            depth += eps_m;
-        }
-        let p = a + u * (b - a) + v * (c - a) + sign * depth * nrm;
-        let keep = if sign < 0.0 {
-            exact.is_inside(p)
-        } else {
-            !exact.is_inside(p) && exact.distance(p) > eps_m + 0.0005
-        };
-        if keep {
-            out.push(p);
-        }
-    }
-    out
+        .collect()
 }
 
 /// What the two views see of the probe points ([`side_figures`]): counts of points.

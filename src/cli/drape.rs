@@ -98,7 +98,9 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
     let layers = if a.two_maps {
         None
     } else {
-        match tryon::bake::bake_layered(&scene.body, params.epsilon_m, params.map_size) {
+        match tryon::bake::bake_layered(&scene.body, params.epsilon_m, params.map_size)
+            .and_then(|mut l| l.add_side_view(&scene.body).map(|_| l))
+        {
             Ok(l) => Some(l),
             Err(e) => {
                 spinner.finish_and_clear();
@@ -121,6 +123,15 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
             l.stats.max_crossings,
             if l.needs_layers() { "" } else { ": two maps suffice" }
         );
+        if let Some(s) = l.side() {
+            eprintln!(
+                "tryon: side view: the front/back maps miss {} of {} points under the surface, the side maps catch {} of them; read in {} tiles",
+                s.stats.missed_front,
+                s.stats.probes,
+                s.stats.missed_front - s.stats.missed_both,
+                s.stats.tiles
+            );
+        }
     }
     let mut sim = Simulation::new(scene.cloth, maps, params.clone());
     sim.set_layers(layers.map(std::sync::Arc::new));

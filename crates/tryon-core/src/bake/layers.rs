@@ -84,6 +84,9 @@ pub struct LayeredMaps {
     tiles: usize,
     /// What the bake found.
     pub stats: LayerStats,
+    /// The side camera pair, where the front/back view misses points under an edge-on
+    /// surface ([`LayeredMaps::add_side_view`], `bake::side`).
+    side: Option<Box<super::side::SideView>>,
 }
 
 /// Bakes the layered maps of `body` offset by `epsilon_m` metres at `map_size` pixels
@@ -230,6 +233,7 @@ pub fn bake_layered(
         masks,
         tiles,
         stats,
+        side: None,
     })
 }
 
@@ -309,15 +313,31 @@ fn for_each_crossing(
 }
 
 impl LayeredMaps {
-    /// True when the body needs more than the two maps (some ray has more than one interval).
+    /// True when the body needs more than the two maps (some ray has more than one interval,
+    /// or a side view was added).
     pub fn needs_layers(&self) -> bool {
-        self.slabs.len() > 1
+        self.slabs.len() > 1 || self.side.is_some()
+    }
+
+    /// Bakes the side camera pair of `body` (the body these maps were baked from) where the
+    /// front/back view misses points under an edge-on surface (`bake::side::bake_side`); a
+    /// body without such misses gets none. Returns whether one was added.
+    pub fn add_side_view(&mut self, body: &TriMesh) -> Result<bool, BakeError> {
+        let s0 = &self.slabs[0];
+        self.side = super::side::bake_side(body, s0.epsilon_m, s0.size, self)?.map(Box::new);
+        Ok(self.side.is_some())
+    }
+
+    /// The side camera pair, if the bake added one.
+    pub fn side(&self) -> Option<&super::side::SideView> {
+        self.side.as_deref()
     }
 
     /// Is world point `p` inside the ε-offset body as the layered maps see it: inside some
-    /// slab by Eq. (4).
+    /// slab by Eq. (4), or inside by the side view.
     pub fn is_inside(&self, p: Vec3) -> bool {
         self.slabs.iter().any(|s| detect::is_inside(s, p))
+            || self.side.as_ref().is_some_and(|s| s.is_inside(p))
     }
 
     /// True when the step `a → b` (world metres) may touch slab `j > 0`: it meets the slab's
@@ -346,8 +366,45 @@ impl LayeredMaps {
 
     /// Detection and response on every free particle: the collision kernel on slab 0 for all
     /// particles, then on each extra slab for the free particles whose step `prev → pos` may
-    /// touch it ([`TILE`] mask; gathered, run through the same kernel, scattered back).
+    /// touch it ([`TILE`] mask; gathered, run through the same kernel, scattered back), then
+    /// through the side view where there is one.
     pub fn collide(&self, params: &ContactParams, particles: ParticleView<'_>) -> CollisionStats {
+        let ParticleView {
+            prev,
+            pos,
+            vel,
+            pinned,
+            in_contact,
+        } = particles;
+        let mut stats = self.collide_front(
+            params,
+            ParticleView {
+                prev,
+                pos: &mut *pos,
+                vel: &mut *vel,
+                pinned,
+                in_contact: &mut *in_contact,
+            },
+        );
+        if let Some(side) = &self.side {
+            let s = side.collide(
+                params,
+                ParticleView {
+                    prev,
+                    pos,
+                    vel,
+                    pinned,
+                    in_contact,
+                },
+            );
+            stats.contacts += s.contacts;
+            stats.degenerate += s.degenerate;
+        }
+        stats
+    }
+
+    /// [`LayeredMaps::collide`] through the front/back slabs only.
+    fn collide_front(&self, params: &ContactParams, particles: ParticleView<'_>) -> CollisionStats {
         let ParticleView {
             prev,
             pos,

@@ -5,6 +5,7 @@
 
 pub mod cpu;
 pub mod layers;
+pub mod side;
 
 pub use cpu::{bake_cpu, body_frame, reference::bake_cpu_reference, BakeError};
 pub use layers::{bake_layered, LayeredMaps};
