@@ -323,6 +323,7 @@ impl LayeredMaps {
     /// front/back view misses points under an edge-on surface (`bake::side::bake_side`); a
     /// body without such misses gets none. Returns whether one was added.
     pub fn add_side_view(&mut self, body: &TriMesh) -> Result<bool, BakeError> {
+        self.side = None;
         let s0 = &self.slabs[0];
         self.side = super::side::bake_side(body, s0.epsilon_m, s0.size, self)?.map(Box::new);
         Ok(self.side.is_some())
@@ -336,7 +337,10 @@ impl LayeredMaps {
     /// Is world point `p` inside the ε-offset body as the layered maps see it: inside some
     /// slab by Eq. (4), or inside by the side view.
     pub fn is_inside(&self, p: Vec3) -> bool {
-        self.slabs.iter().any(|s| detect::is_inside(s, p))
+        detect::is_inside(&self.slabs[0], p)
+            || (self.slabs.iter().zip(&self.boxes))
+                .skip(1)
+                .any(|(s, b)| b.contains(p) && detect::is_inside(s, p))
             || self.side.as_ref().is_some_and(|s| s.is_inside(p))
     }
 

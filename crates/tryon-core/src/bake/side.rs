@@ -204,9 +204,10 @@ fn tile_of(frame: &BodyFrame, size: u32, tiles: usize, p: Vec3) -> Option<(usize
 }
 
 impl SideView {
-    /// Is world point `p` inside the body as the side view sees it.
+    /// Is world point `p` inside the body as the side view sees it, where the collision reads
+    /// the side view (a marked tile; elsewhere false).
     pub fn is_inside(&self, p: Vec3) -> bool {
-        self.maps.is_inside(self.turn * p)
+        self.needed(p, p) && self.maps.is_inside(self.turn * p)
     }
 
     /// True when the step `a → b` (world metres) touches a marked tile: an end lies in one, or

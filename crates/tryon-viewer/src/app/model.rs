@@ -4,7 +4,8 @@
 //! them. The panels only read a `&Model` and push commands; [`Model::apply`] is the one place
 //! state changes.
 //!
-//! Loading an avatar (file + GPU bake), re-baking the maps and meshing a garment run as
+//! Loading an avatar (file + GPU bake, then the CPU layered bake with its side view: the maps
+//! the collision reads, as in `tryon drape`), re-baking the maps and meshing a garment run as
 //! background [`Job`]s, so the UI never stalls; [`Model::progress`] lists what is running.
 //! A request made while a job of the same kind runs is remembered and started when that job
 //! ends (the newest wins), so dragging a slider bakes at most twice, never once per value.
@@ -12,6 +13,7 @@
 //! [`Model::error`] for the UI to show.
 
 use super::worker::{LaneSnapshot, SceneInput, SimWorker, Snapshot, WorkerCmd};
+use crate::bake::LayeredMaps;
 use crate::cloth::Cloth;
 use crate::collide::maps::BodyMaps;
 use crate::gpu::bake::GpuBaker;
@@ -456,6 +458,7 @@ struct AvatarLoad {
     label: String,
     path: Option<PathBuf>,
     maps: BodyMaps,
+    layers: Option<LayeredMaps>,
     bake_ms: f64,
     /// A problem met on the way (the asked-for file failed and the mannequin was used).
     warning: Option<String>,
@@ -464,6 +467,7 @@ struct AvatarLoad {
 /// Baked maps and what they were baked with.
 struct Bake {
     maps: BodyMaps,
+    layers: Option<LayeredMaps>,
     key: BakeKey,
     ms: f64,
 }
@@ -511,6 +515,11 @@ pub struct Model {
     pub garment: GarmentSpec,
     /// The maps the simulation uses, shared with the simulation thread.
     pub maps: Option<Arc<BodyMaps>>,
+    /// The layered maps of the same bake (extra layers where a ray crosses the body more than
+    /// twice, a side view where the front/back view misses the inside), which the collision
+    /// reads instead of `maps`; None where the body needs neither or the maps are larger than
+    /// [`LAYERED_MAX_MAP`].
+    pub layers: Option<Arc<LayeredMaps>>,
     /// Time of the last bake that finished, ms.
     pub bake_ms: f64,
     /// Bumped on every re-bake (debug textures rebuild when it changes).
@@ -599,6 +608,7 @@ impl Model {
             avatar_label: String::new(),
             garment: garment.clone(),
             maps: None,
+            layers: None,
             bake_ms: 0.0,
             maps_revision: 0,
             avatar_revision: 0,
@@ -1050,11 +1060,13 @@ impl Model {
             };
             let t0 = Instant::now();
             let maps = baker.bake(&gpu, &body, eps, size)?;
+            let layers = bake_layers(&body, eps, size);
             Ok(AvatarLoad {
                 body,
                 label,
                 path,
                 maps,
+                layers,
                 bake_ms: t0.elapsed().as_secs_f64() * 1e3,
                 warning,
             })
@@ -1082,8 +1094,10 @@ impl Model {
         self.bake_job = Some(Job::spawn(what, &self.wake, move || {
             let t0 = Instant::now();
             let maps = baker.bake(&gpu, &body, key.epsilon_m, key.map_size)?;
+            let layers = bake_layers(&body, key.epsilon_m, key.map_size);
             Ok(Bake {
                 maps,
+                layers,
                 key,
                 ms: t0.elapsed().as_secs_f64() * 1e3,
             })
@@ -1140,8 +1154,11 @@ impl Model {
             match r {
                 Ok(b) if b.key.avatar_revision == self.avatar_revision => {
                     let maps = Arc::new(b.maps);
-                    self.worker.send(WorkerCmd::Maps(maps.clone()));
+                    let layers = b.layers.map(Arc::new);
+                    self.worker
+                        .send(WorkerCmd::Maps(maps.clone(), layers.clone()));
                     self.maps = Some(maps);
+                    self.layers = layers;
                     self.baked = Some(b.key);
                     self.bake_ms = b.ms;
                     self.maps_revision += 1;
@@ -1198,6 +1215,7 @@ impl Model {
         self.avatar_path = a.path.clone();
         self.settings.avatar = a.path;
         self.maps = Some(Arc::new(a.maps));
+        self.layers = a.layers.map(Arc::new);
         self.bake_ms = a.bake_ms;
         self.maps_revision += 1;
         self.avatar_revision += 1;
@@ -1257,6 +1275,7 @@ impl Model {
             cloth: m.cloth,
             weld: m.weld,
             maps,
+            layers: self.layers.clone(),
             params: self.settings.params.clone(),
             body: self.body.clone(),
         })));
@@ -1342,11 +1361,42 @@ fn short_name(s: &str) -> String {
         .unwrap_or_else(|| s.to_string())
 }
 
-/// Particles that the maps' point test (Eq. 4, the collision kernel's own inside test) finds
-/// inside the ε-offset body.
-pub fn count_inside(maps: &BodyMaps, positions: &[glam::Vec3]) -> usize {
+/// Largest map size the viewer bakes layered maps for, pixels: each extra slab and the side
+/// view hold full-size maps (4 slabs of 8192² would take 4 GiB); larger maps collide with the
+/// two maps alone.
+pub const LAYERED_MAX_MAP: u32 = 2048;
+
+/// The layered maps of `body` (CPU bake, with the side view where it is needed), or None when
+/// the body needs no more than the two maps, `size` is over [`LAYERED_MAX_MAP`] or the bake
+/// fails (the two maps are then used, with the reason on stderr).
+fn bake_layers(body: &TriMesh, epsilon_m: f32, size: u32) -> Option<LayeredMaps> {
+    if size > LAYERED_MAX_MAP {
+        return None;
+    }
+    let baked = crate::bake::bake_layered(body, epsilon_m, size)
+        .and_then(|mut l| l.add_side_view(body).map(|_| l));
+    match baked {
+        Ok(l) if l.needs_layers() => Some(l),
+        Ok(_) => None,
+        Err(e) => {
+            eprintln!("tryon: layered maps not baked ({e}); colliding with the two maps");
+            None
+        }
+    }
+}
+
+/// Particles that the collision's point test (Eq. 4 through the layered maps where there are
+/// any, else the two maps: the kernel's own inside test) finds inside the body.
+pub fn count_inside(
+    maps: &BodyMaps,
+    layers: Option<&LayeredMaps>,
+    positions: &[glam::Vec3],
+) -> usize {
     positions
         .iter()
-        .filter(|&&p| crate::collide::is_inside(maps, p))
+        .filter(|&&p| match layers {
+            Some(l) => l.is_inside(p),
+            None => crate::collide::is_inside(maps, p),
+        })
         .count()
 }

@@ -1,6 +1,6 @@
 //! The viewer's egui panels: Controls (files, scene, parameters, playback, view, screenshots,
-//! export) docked left, Debug (the four body maps with zoom, pan, hover read-out and the cloth
-//! particles that belong to the shown map) docked right, Stats (timings, per-simulation
+//! export) docked left, Debug (the four body maps of each layer pair, with a layer selector,
+//! zoom, pan, hover read-out and the cloth particles that belong to the shown map) docked right, Stats (timings, per-simulation
 //! accuracy and a plot) docked at the bottom, and the 3D view in what is left: one image, or
 //! two side by side in comparison mode, with grab and pin on the cloth.
 //!
@@ -123,8 +123,12 @@ pub struct UiState {
     pub zoom: f32,
     /// Debug view pan, in map-fit units.
     pub pan: Vec2,
+    /// Layer pair shown in the debug window ([`map_layers`]: 0 the maps the collision reads
+    /// first, then the extra slabs, then the side view's).
+    pub layer: usize,
     textures: Vec<(MapKind, TextureHandle)>,
-    textures_revision: u64,
+    /// Maps revision and layer the textures were made for.
+    textures_revision: (u64, usize),
     /// Files found under assets/ and garments/.
     bundled: Vec<PathBuf>,
     /// Sheet particle count for "sheet".
@@ -161,8 +165,9 @@ impl Default for UiState {
             map: MapKind::FrontDepth,
             zoom: 1.0,
             pan: Vec2::ZERO,
+            layer: 0,
             textures: Vec::new(),
-            textures_revision: u64::MAX,
+            textures_revision: (u64::MAX, 0),
             bundled: bundled_files(),
             sheet_particles: 2400,
             view_rect: Rect::NOTHING,
@@ -1222,13 +1227,96 @@ const DOT_CONTACT: Color32 = Color32::from_rgb(255, 40, 30);
 const DOT_PINNED: Color32 = Color32::YELLOW;
 const DOT_GRABBED: Color32 = Color32::WHITE;
 
+/// One pair of depth/normal maps the debug window can show.
+struct MapLayer<'a> {
+    /// Selector label.
+    label: String,
+    /// What the pair holds, for the line under the selector.
+    about: String,
+    maps: &'a BodyMaps,
+    /// The side view's maps: baked on the body turned by `bake::side::turn`.
+    turned: bool,
+}
+
+/// The layer pairs of the maps in use: the two maps (or slab 0 of the layered maps), each
+/// extra slab, and the side view's slabs.
+fn map_layers(model: &Model) -> Vec<MapLayer<'_>> {
+    let Some(maps) = model.maps.as_deref() else {
+        return Vec::new();
+    };
+    let Some(l) = model.layers.as_deref() else {
+        return vec![MapLayer {
+            label: "layers 1-2".into(),
+            about: "the two maps: every ray crosses the body at most twice, or the layered maps are off above 2048²".into(),
+            maps,
+            turned: false,
+        }];
+    };
+    let mut v = vec![MapLayer {
+        label: "layers 1-2".into(),
+        about: "nearest entry and last exit of each ray, or the longest inside interval where a ray has several".into(),
+        maps: &l.slabs[0],
+        turned: false,
+    }];
+    for (j, s) in l.slabs.iter().enumerate().skip(1) {
+        v.push(MapLayer {
+            label: format!("layers {}-{}", 2 * j + 1, 2 * j + 2),
+            about: format!(
+                "interval {} of the rays that cross the body more than twice: the {} pixels where the two-map method was ambiguous",
+                j + 1,
+                l.stats.multi_pixels
+            ),
+            maps: s,
+            turned: false,
+        });
+    }
+    if let Some(side) = l.side() {
+        for (j, s) in side.maps.slabs.iter().enumerate() {
+            v.push(MapLayer {
+                label: format!("side {}-{}", 2 * j + 1, 2 * j + 2),
+                about: format!(
+                    "the side view (body turned a quarter turn), read in {} tiles where the front/back maps missed {} of {} points under the surface",
+                    side.stats.tiles, side.stats.missed_front, side.stats.probes
+                ),
+                maps: s,
+                turned: true,
+            });
+        }
+    }
+    v
+}
+
 fn debug_maps(ui: &mut egui::Ui, model: &Model, st: &mut UiState) {
     ui.strong("Debug: body maps");
-    let Some(maps) = model.maps.as_deref() else {
+    let layers = map_layers(model);
+    if layers.is_empty() {
         ui.label("no maps baked");
         return;
+    }
+    if st.layer >= layers.len() {
+        st.layer = 0;
+    }
+    if layers.len() > 1 {
+        ui.horizontal_wrapped(|ui| {
+            for (k, l) in layers.iter().enumerate() {
+                let r = ui
+                    .selectable_label(st.layer == k, l.label.as_str())
+                    .on_hover_text(l.about.as_str());
+                if pressed(st, r, &l.label) {
+                    st.layer = k;
+                }
+            }
+        });
+    }
+    let layer = &layers[st.layer];
+    ui.label(egui::RichText::new(layer.about.as_str()).small());
+    let maps = layer.maps;
+    let turn = if layer.turned {
+        crate::bake::side::turn()
+    } else {
+        glam::Quat::IDENTITY
     };
-    if st.textures_revision != model.maps_revision {
+    if st.textures_revision != (model.maps_revision, st.layer) {
         st.textures = MapKind::ALL
             .iter()
             .map(|&k| {
@@ -1238,7 +1326,7 @@ fn debug_maps(ui: &mut egui::Ui, model: &Model, st: &mut UiState) {
                 (k, tex)
             })
             .collect();
-        st.textures_revision = model.maps_revision;
+        st.textures_revision = (model.maps_revision, st.layer);
     }
     ui.horizontal_wrapped(|ui| {
         for k in MapKind::ALL {
@@ -1320,7 +1408,7 @@ fn debug_maps(ui: &mut egui::Ui, model: &Model, st: &mut UiState) {
         let r = (1.0 + 0.3 * st.zoom).min(4.0);
         let grabbed = model.grab.map(|g| g.particle);
         for (i, p) in lane.positions.iter().enumerate() {
-            let q = maps.frame.to_side_image(*p, side, maps.size);
+            let q = maps.frame.to_side_image(turn * *p, side, maps.size);
             // normalised depths from the two cameras add up to one: nearer this one below 0.5
             if q.z > 0.5 {
                 continue;
@@ -1386,7 +1474,7 @@ fn stats(ui: &mut egui::Ui, model: &Model, st: &UiState) {
                 header(ui, "particles", "cloth particles of the garment");
                 ui.label(format!("{}", model.particles));
                 ui.end_row();
-                header(ui, "last bake", "GPU time of the last finished bake of the four maps");
+                header(ui, "last bake", "wall time of the last finished bake: the four maps on the GPU, then the layered maps and side view on the CPU");
                 ui.label(format!("{:.1} ms", model.bake_ms));
                 header(ui, "simulation", "what the simulation thread is doing");
                 ui.label(state);

@@ -55,6 +55,8 @@ pub struct SceneInput {
     pub weld: Option<WeldFn>,
     /// Baked maps for the body (shared with the UI).
     pub maps: Arc<BodyMaps>,
+    /// Layered maps of the same bake, which the collision reads where present.
+    pub layers: Option<Arc<crate::bake::LayeredMaps>>,
     /// Parameters (the lanes override the collision mode in comparison mode).
     pub params: SimParams,
     /// The body, for the exact accuracy measurements.
@@ -67,8 +69,8 @@ pub enum WorkerCmd {
     Scene(Box<SceneInput>),
     /// New parameters for every lane (the lanes keep their collision mode in comparison mode).
     Params(SimParams),
-    /// Freshly baked maps for every lane.
-    Maps(Arc<BodyMaps>),
+    /// Freshly baked maps (and their layered maps) for every lane.
+    Maps(Arc<BodyMaps>, Option<Arc<crate::bake::LayeredMaps>>),
     /// Drag a particle towards a point with a spring (the same particle in every lane), or
     /// let go.
     Grab(Option<Grab>),
@@ -451,6 +453,7 @@ impl Worker {
                 ..s.params.clone()
             };
             let mut sim = Simulation::new(s.cloth.clone(), s.maps.clone(), params);
+            sim.set_layers(s.layers.clone());
             sim.weld = s.weld;
             self.lanes.push(Lane {
                 base_pinned: s.cloth.pinned.clone(),
@@ -549,12 +552,14 @@ impl Worker {
                 }
                 self.restart_rest();
             }
-            WorkerCmd::Maps(m) => {
+            WorkerCmd::Maps(m, layers) => {
                 for l in &mut self.lanes {
                     l.sim.set_maps(m.clone());
+                    l.sim.set_layers(layers.clone());
                 }
                 if let Some(s) = &mut self.scene {
                     s.maps = m;
+                    s.layers = layers;
                 }
                 self.restart_rest();
             }
@@ -638,7 +643,8 @@ impl Worker {
         self.pull_grab();
         fn one(l: &mut Lane) {
             l.last = l.sim.step_frame();
-            l.penetrations = crate::app::model::count_inside(l.sim.maps(), &l.sim.cloth.pos);
+            l.penetrations =
+                crate::app::model::count_inside(l.sim.maps(), l.sim.layers(), &l.sim.cloth.pos);
         }
         match self.lanes.as_mut_slice() {
             [a, b] => {
