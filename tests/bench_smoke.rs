@@ -59,7 +59,7 @@ fn quick_bench_writes_sane_csv_markdown_and_plots() {
     for r in &rows {
         assert_eq!(r.len(), header.len(), "row width: {r:?}");
         assert!(
-            ["continuous", "discrete", "exact"].contains(&r[col("method")]),
+            ["continuous", "discrete", "exact", "layered"].contains(&r[col("method")]),
             "{r:?}"
         );
         let particles: usize = r[col("particles")].parse().expect("particles");
@@ -89,7 +89,7 @@ fn quick_bench_writes_sane_csv_markdown_and_plots() {
             }
         }
     }
-    for m in ["continuous", "discrete", "exact"] {
+    for m in ["continuous", "discrete", "exact", "layered"] {
         assert!(rows.iter().any(|r| r[col("method")] == m), "no {m} row");
     }
     // the bunny scene at 1024 answers queries with measured errors

@@ -1,5 +1,6 @@
 //! `tryon bench`: run time against error of the image-space collision methods (continuous, the
-//! paper; discrete, Vassilev) and an exact mesh reference, on query sets recorded from real
+//! paper; discrete, Vassilev; layered, the paper's detection through the layered maps with
+//! their side view) and an exact mesh reference, on query sets recorded from real
 //! drapes, beside the paper's Tables 1 and 2 (issue #7).
 //!
 //! - [`exact_ref`]: the exact continuous segment-against-mesh reference (the paper's RAPID row);
@@ -42,6 +43,10 @@ pub enum Method {
     Discrete,
     /// The exact mesh reference of [`exact_ref`].
     Exact,
+    /// The paper's continuous detection through the layered maps with their side view (issue
+    /// 17, `bake::layers`, `bake::side`): what `tryon drape` and the viewer collide with. At the
+    /// main map size only; not in [`Method::ALL`].
+    Layered,
 }
 
 impl Method {
@@ -54,6 +59,7 @@ impl Method {
             Method::Continuous => "continuous",
             Method::Discrete => "discrete",
             Method::Exact => "exact",
+            Method::Layered => "layered",
         }
     }
 
@@ -63,6 +69,7 @@ impl Method {
             Method::Continuous => Some(CollisionMode::Continuous),
             Method::Discrete => Some(CollisionMode::Discrete),
             Method::Exact => None,
+            Method::Layered => Some(CollisionMode::Continuous),
         }
     }
 }
@@ -73,6 +80,8 @@ pub enum Collider<'a> {
     Image(&'a BodyMaps, CollisionMode),
     /// The exact reference.
     Exact(&'a ExactRef),
+    /// Continuous detection through layered maps.
+    Layered(&'a crate::bake::LayeredMaps),
 }
 
 impl Collider<'_> {
@@ -82,6 +91,7 @@ impl Collider<'_> {
         match self {
             Collider::Image(maps, mode) => crate::collide::detect(*maps, *mode, prev, p),
             Collider::Exact(e) => e.detect(prev, p),
+            Collider::Layered(l) => l.detect(CollisionMode::Continuous, prev, p),
         }
     }
 
@@ -117,6 +127,19 @@ impl Collider<'_> {
                 e,
                 false,
                 &ContactParams::from(p),
+                ParticleView {
+                    prev,
+                    pos,
+                    vel,
+                    pinned,
+                    in_contact,
+                },
+            ),
+            Collider::Layered(l) => l.collide(
+                &ContactParams {
+                    mode: CollisionMode::Continuous,
+                    ..ContactParams::from(p)
+                },
                 ParticleView {
                     prev,
                     pos,

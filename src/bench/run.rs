@@ -650,6 +650,28 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchResults> {
                 res.rows.push(row);
                 pb.inc(1);
             }
+            // the layered maps with their side view, as `tryon drape` collides, at the main size
+            if size == cfg.main_map_size {
+                let t = Instant::now();
+                let mut layered = crate::bake::bake_layered(&scene.body, eps, size)?;
+                layered.add_side_view(&scene.body)?;
+                let bake_ms = t.elapsed().as_secs_f64() * 1e3;
+                let col = Collider::Layered(&layered);
+                let ms = time_query_set(&col, &scene.params, &qs, cfg.quick);
+                let mut row = Row {
+                    suite: "scene",
+                    method: Method::Layered.name(),
+                    scene: scene.name.clone(),
+                    map_size: size,
+                    particles: qs.particles(),
+                    ms_per_step: ms,
+                    ns_per_particle: ms * 1e6 / qs.particles().max(1) as f64,
+                    bake_ms: Some(bake_ms),
+                    ..Default::default()
+                };
+                error_row(&col, &near, &answers, &exact, pixel_mm, &mut row);
+                res.rows.push(row);
+            }
         }
         // (4) the exact reference on the same queries
         pb.set_message(format!("{}: exact timing", scene.name));
@@ -849,11 +871,11 @@ pub fn markdown(cfg: &BenchConfig, res: &BenchResults, plots: &[String]) -> Stri
         }
     }
     // Errors per scene and map size
-    let _ = writeln!(s, "\n## Error against the exact reference\n\nContact error over queries both call collisions; rates over exact hits (missed) and exact non-hits (false).\n\n| scene | method | map | ns/particle | exact hits (resting) | contact mean / p95 / max (mm) | p95 (px) | p95 swept (mm) | normal mean / p95 (°) | missed | missed outside blind spot | of those deeper than 1 px | miss depth p95 / max (mm) | blind-spot hits | false | false dist p95 (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "\n## Error against the exact reference\n\nContact error over queries both call collisions; rates over exact hits (missed) and exact non-hits (false).\n\n| scene | method | map | ns/particle | exact hits (resting) | contact mean / p95 / max (mm) | p95 (px) | p95 swept (mm) | normal mean / p95 (°) | missed | missed outside blind spot | of those deeper than 1 px | miss depth p95 / max (mm) | blind-spot hits | missed in blind spot | false | false dist p95 (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in res.rows.iter().filter(|r| r.suite == "scene") {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {:.1} | {} ({}) | {} / {} / {} | {} | {} | {} / {} | {} | {} | {} | {} / {} | {} | {} | {} |",
+            "| {} | {} | {} | {:.1} | {} ({}) | {} / {} / {} | {} | {} | {} / {} | {} | {} | {} | {} / {} | {} | {} | {} | {} |",
             r.scene,
             r.method,
             if r.map_size == 0 { "–".into() } else { r.map_size.to_string() },
@@ -873,6 +895,7 @@ pub fn markdown(cfg: &BenchConfig, res: &BenchResults, plots: &[String]) -> Stri
             o(r.miss_depth_p95_mm, 3),
             o(r.miss_depth_max_mm, 3),
             pct(r.blind_hit_rate),
+            pct(r.blind_missed_rate),
             pct(r.false_rate),
             o(r.false_dist_p95_mm, 3),
         );

@@ -344,6 +344,30 @@ impl LayeredMaps {
             || self.side.as_ref().is_some_and(|s| s.is_inside(p))
     }
 
+    /// The detection of one step `prev → p` (world metres) as [`LayeredMaps::collide`] would
+    /// find it on a particle alone: slab 0's, else that of the first extra slab the step may
+    /// touch that finds one, else the side view's (`detect::detect` on each; for queries that
+    /// need no response, as the benchmark's).
+    pub fn detect(&self, mode: crate::params::CollisionMode, prev: Vec3, p: Vec3) -> detect::Detection {
+        use detect::Detection::{Inside, Outside};
+        let d = detect::detect(&self.slabs[0], mode, prev, p);
+        if matches!(d, Inside(_)) {
+            return d;
+        }
+        for (j, slab) in self.slabs.iter().enumerate().skip(1) {
+            if self.may_touch(j, prev, p) {
+                let d = detect::detect(slab, mode, prev, p);
+                if matches!(d, Inside(_)) {
+                    return d;
+                }
+            }
+        }
+        match &self.side {
+            Some(side) => side.detect(mode, prev, p),
+            None => Outside,
+        }
+    }
+
     /// True when the step `a → b` (world metres) may touch slab `j > 0`: it meets the slab's
     /// box, and (a step shorter than a tile) an end lies in a tile the slab covers or borders.
     fn may_touch(&self, j: usize, a: Vec3, b: Vec3) -> bool {

@@ -18,7 +18,7 @@
 use super::layers::{bake_layered, LayeredMaps, TILE};
 use super::BakeError;
 use crate::collide::frame::{BodyFrame, Side};
-use crate::collide::{CollisionStats, ContactParams, ParticleView};
+use crate::collide::{CollisionStats, ContactParams, Detection, ParticleView};
 use crate::mesh::exact::ExactBody;
 use crate::mesh::{Aabb, TriMesh};
 use glam::{Quat, Vec3};
@@ -267,6 +267,24 @@ impl SideView {
             in_contact[i] = true;
         }
         stats
+    }
+
+    /// The side view's detection of one step `prev → p` (world metres) where the collision
+    /// reads it (a step touching a marked tile; elsewhere Outside), with the contact turned back
+    /// into world space.
+    pub fn detect(&self, mode: crate::params::CollisionMode, prev: Vec3, p: Vec3) -> Detection {
+        if !self.needed(prev, p) {
+            return Detection::Outside;
+        }
+        match self.maps.detect(mode, self.turn * prev, self.turn * p) {
+            Detection::Inside(mut c) => {
+                let back = self.turn.inverse();
+                c.point = back * c.point;
+                c.normal = back * c.normal;
+                Detection::Inside(c)
+            }
+            Detection::Outside => Detection::Outside,
+        }
     }
 
     /// Bytes held by the side maps.
