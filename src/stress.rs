@@ -3,7 +3,7 @@
 //! degenerate cloth/avatar/pattern input, tiny and huge avatars and a long soak of a draped
 //! garment; each case checked for NaN, panics, energy growth, penetration and guard stops.
 
-use crate::bake::bake_cpu;
+use crate::bake::bake_for_collision;
 use crate::body::shapes::{merged, thin_box, uv_sphere, x_cylinder};
 use crate::cloth::{sheet::sheet_cloth, Cloth};
 use crate::mesh::exact::ExactBody;
@@ -646,14 +646,17 @@ fn run_case_inner(case: &Case) -> (bool, Worst, String) {
     };
     let exact = ExactBody::new(&body);
     let bbox = body.aabb();
-    let maps = match bake_cpu(&body, p.epsilon_m, p.map_size) {
+    // the maps the product collides with: layered, with the side view where one is needed
+    let layers = match bake_for_collision(&body, p.epsilon_m, p.map_size) {
         Ok(m) => m,
         Err(e) => return (false, Worst::default(), format!("bake failed: {e}")),
     };
+    let maps = layers.slabs[0].clone();
     let pixel_mm = maps.frame.pixel_m(maps.size) as f64 * 1e3;
     let mut cloth = start_cloth(case.start, &bbox, case.particles, &p);
     cloth.vel.iter_mut().for_each(|v| *v = case.v0);
     let mut sim = Simulation::new(cloth, maps, p.clone());
+    sim.set_layers(Some(std::sync::Arc::new(layers)));
     let mass: f64 = sim.cloth.mass.iter().map(|m| *m as f64).sum();
     let r = 0.5 * bbox.size().max_element() as f64;
     let scale = mass * (p.gravity_m_per_s2.abs().max(1.0) as f64) * r;
@@ -882,10 +885,11 @@ fn soak_inner(steps: u64, spacing_m: f32) -> anyhow::Result<(bool, Worst, String
         &crate::scene::GarmentSpec::Pattern(root.join("garments").join("skirt.json")),
         &p,
     )?;
-    let maps = bake_cpu(&scene.body, p.epsilon_m, p.map_size)?;
+    let layers = bake_for_collision(&scene.body, p.epsilon_m, p.map_size)?;
     let exact = ExactBody::new(&scene.body);
     let bbox = scene.body.aabb();
-    let mut sim = Simulation::new(scene.cloth, maps, p.clone());
+    let mut sim = Simulation::new(scene.cloth, layers.slabs[0].clone(), p.clone());
+    sim.set_layers(Some(std::sync::Arc::new(layers)));
     sim.weld = scene.weld;
     let mass: f64 = sim.cloth.mass.iter().map(|m| *m as f64).sum();
     let scale = mass * p.gravity_m_per_s2 as f64 * 0.5 * bbox.size().y as f64;

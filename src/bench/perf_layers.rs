@@ -6,7 +6,7 @@
 
 use super::perf::{PerfConfig, PerfRow};
 use super::perf_scene::default_scene;
-use crate::bake::{bake_cpu, bake_layered, LayeredMaps};
+use crate::bake::{bake_cpu, bake_for_collision, LayeredMaps};
 use crate::cloth::Cloth;
 use crate::collide::{collide_particles, BodyMaps, CollisionStats, ContactParams, ParticleView};
 use crate::params::SimParams;
@@ -76,9 +76,9 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
     let params = SimParams::default();
     let frames = if cfg.quick { 10 } else { 60 };
     let scene = default_scene(&params)?;
-    let mut layered = bake_layered(&scene.body, params.epsilon_m, params.map_size)?;
     // as `tryon drape` bakes them: with the side view where the body needs one
-    let side = layered.add_side_view(&scene.body)?;
+    let layered = bake_for_collision(&scene.body, params.epsilon_m, params.map_size)?;
+    let side = layered.side().is_some();
     // the two-map bake itself (slab 0 differs from it where a ray has several intervals)
     let two = bake_cpu(&scene.body, params.epsilon_m, params.map_size)?;
     let particles = scene.cloth.len();

@@ -653,8 +653,7 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchResults> {
             // the layered maps with their side view, as `tryon drape` collides, at the main size
             if size == cfg.main_map_size {
                 let t = Instant::now();
-                let mut layered = crate::bake::bake_layered(&scene.body, eps, size)?;
-                layered.add_side_view(&scene.body)?;
+                let layered = crate::bake::bake_for_collision(&scene.body, eps, size)?;
                 let bake_ms = t.elapsed().as_secs_f64() * 1e3;
                 let col = Collider::Layered(&layered);
                 let ms = time_query_set(&col, &scene.params, &qs, cfg.quick);

@@ -98,9 +98,7 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
     let layers = if a.two_maps {
         None
     } else {
-        match tryon::bake::bake_layered(&scene.body, params.epsilon_m, params.map_size)
-            .and_then(|mut l| l.add_side_view(&scene.body).map(|_| l))
-        {
+        match tryon::bake::bake_for_collision(&scene.body, params.epsilon_m, params.map_size) {
             Ok(l) => Some(l),
             Err(e) => {
                 spinner.finish_and_clear();

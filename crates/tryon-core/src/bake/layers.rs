@@ -237,6 +237,19 @@ pub fn bake_layered(
     })
 }
 
+/// The maps the product collides with (`tryon drape`, the viewer, `tryon stress`, the
+/// benchmark's layered method): [`bake_layered`] plus the side view where the body needs one
+/// ([`LayeredMaps::add_side_view`]). Errors as [`bake_cpu`].
+pub fn bake_for_collision(
+    body: &TriMesh,
+    epsilon_m: f32,
+    map_size: u32,
+) -> Result<LayeredMaps, BakeError> {
+    let mut l = bake_layered(body, epsilon_m, map_size)?;
+    l.add_side_view(body)?;
+    Ok(l)
+}
+
 /// The inside intervals of one pixel's crossings (sorted by depth) by winding count: pairs of
 /// (entry, exit). None when the crossings do not pair up (winding below 0 or not back to 0).
 fn intervals(list: &[Crossing], entry: i8) -> Option<Vec<(Crossing, Crossing)>> {
@@ -348,7 +361,12 @@ impl LayeredMaps {
     /// find it on a particle alone: slab 0's, else that of the first extra slab the step may
     /// touch that finds one, else the side view's (`detect::detect` on each; for queries that
     /// need no response, as the benchmark's).
-    pub fn detect(&self, mode: crate::params::CollisionMode, prev: Vec3, p: Vec3) -> detect::Detection {
+    pub fn detect(
+        &self,
+        mode: crate::params::CollisionMode,
+        prev: Vec3,
+        p: Vec3,
+    ) -> detect::Detection {
         use detect::Detection::{Inside, Outside};
         let d = detect::detect(&self.slabs[0], mode, prev, p);
         if matches!(d, Inside(_)) {

@@ -8,4 +8,4 @@ pub mod layers;
 pub mod side;
 
 pub use cpu::{bake_cpu, body_frame, reference::bake_cpu_reference, BakeError};
-pub use layers::{bake_layered, LayeredMaps};
+pub use layers::{bake_for_collision, bake_layered, LayeredMaps};

@@ -1373,9 +1373,7 @@ fn bake_layers(body: &TriMesh, epsilon_m: f32, size: u32) -> Option<LayeredMaps>
     if size > LAYERED_MAX_MAP {
         return None;
     }
-    let baked = crate::bake::bake_layered(body, epsilon_m, size)
-        .and_then(|mut l| l.add_side_view(body).map(|_| l));
-    match baked {
+    match crate::bake::bake_for_collision(body, epsilon_m, size) {
         Ok(l) if l.needs_layers() => Some(l),
         Ok(_) => None,
         Err(e) => {
