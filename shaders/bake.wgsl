@@ -52,3 +52,24 @@ fn fs_main(in: VertexOut) -> FragmentOut {
     out.depth = vec4<f32>(in.clip.z, 0.0, 0.0, 1.0);
     return out;
 }
+
+// Depth peeling (issue 17, layered maps): pass k keeps, per pixel, the nearest fragment behind
+// the one pass k-1 kept (its linear depth in prev_depth, in framebuffer order; -1 before the
+// first pass, FAR where pass k-1 found nothing), with the triangle's facing in normal.w (+1 for
+// a front-facing triangle, -1 otherwise). The CPU turns the peeled layers into inside intervals
+// (bake::layers::layered_from_crossings), the same code as for its own rasteriser.
+@group(0) @binding(1) var prev_depth: texture_2d<f32>;
+
+@fragment
+fn fs_peel(in: VertexOut, @builtin(front_facing) front: bool) -> FragmentOut {
+    let prev = textureLoad(prev_depth, vec2<i32>(in.clip.xy), 0).x;
+    if (in.clip.z <= prev) {
+        discard;
+    }
+    var out: FragmentOut;
+    let n = in.normal;
+    let l = length(n);
+    out.normal = vec4<f32>(select(vec3<f32>(0.0, 0.0, 1.0), n / l, l > 0.0), select(-1.0, 1.0, front));
+    out.depth = vec4<f32>(in.clip.z, 0.0, 0.0, 1.0);
+    return out;
+}

@@ -173,6 +173,111 @@ fn gpu_bake_matches_cpu_bake() {
     }
 }
 
+/// The layered maps by GPU depth peeling against the CPU layered bake (issue 17): the same
+/// number of slabs and of pixels whose ray the body crosses more than twice (within 0.5 %),
+/// every slab's maps agreeing as the two-map bakes must, and the same side-view decision; on
+/// the procedural body and the bundled mannequin, and a hand in front of a torso (two spheres,
+/// four crossings on the rays through both).
+#[test]
+fn gpu_layered_bake_matches_cpu_layered_bake() {
+    let Some(gpu) = test_gpu() else { return };
+    let baker = GpuBaker::new(gpu).expect("bake pipeline");
+    let mut bodies = bodies();
+    bodies.push((
+        "hand in front of a torso".into(),
+        tryon::body::shapes::merged(&[
+            uv_sphere(Vec3::ZERO, 0.15, 32, 64),
+            uv_sphere(Vec3::new(0.0, 0.1, 0.25), 0.05, 16, 32),
+        ]),
+    ));
+    // and the MakeHuman male, whose front/back layers miss points under edge-on surfaces: the
+    // side view, peeled on the GPU too
+    let male = tryon::bench::queries::default_data_dir().join("avatars/makehuman-male.glb");
+    match tryon::scene::load_avatar(&male, tryon::mesh::import::Units::M) {
+        Ok(m) => bodies.push(("MakeHuman male".into(), m.mesh)),
+        Err(_) => eprintln!(
+            "NOTICE: {} not found: the side view is not compared",
+            male.display()
+        ),
+    }
+    for (name, body) in bodies {
+        for size in [256u32, 1024] {
+            let eps = 0.005;
+            let t0 = std::time::Instant::now();
+            let cpu = tryon::bake::bake_for_collision(&body, eps, size).expect("cpu bake");
+            let t1 = std::time::Instant::now();
+            let two = baker.bake(gpu, &body, eps, size).expect("gpu bake");
+            let g = baker
+                .bake_for_collision_on(gpu, &body, two)
+                .expect("gpu layered bake");
+            let t2 = std::time::Instant::now();
+            eprintln!(
+                "{name} {size}²: cpu {:?} side {:?}, {:.0} ms; gpu {:?} side {:?}, {:.0} ms",
+                cpu.stats,
+                cpu.side().map(|s| s.stats),
+                (t1 - t0).as_secs_f64() * 1e3,
+                g.stats,
+                g.side().map(|s| s.stats),
+                (t2 - t1).as_secs_f64() * 1e3
+            );
+            assert_eq!(g.slabs.len(), cpu.slabs.len(), "{name} {size}: slabs");
+            let multi = |m: usize| m as f64;
+            assert!(
+                (multi(g.stats.multi_pixels) - multi(cpu.stats.multi_pixels)).abs()
+                    <= 0.005 * multi(cpu.stats.multi_pixels) + 2.0,
+                "{name} {size}: {:?} against {:?}",
+                g.stats,
+                cpu.stats
+            );
+            for (j, (c, s)) in cpu.slabs.iter().zip(&g.slabs).enumerate() {
+                let a = compare(c, s);
+                let covered = a.covered_cpu.max(1) as f64;
+                let depth_pct = 100.0 * a.depth_ok as f64 / a.both.max(1) as f64;
+                let normal_pct = 100.0 * a.normal_ok as f64 / a.both.max(1) as f64;
+                let mismatch_pct = 100.0 * a.only_one as f64 / covered;
+                eprintln!(
+                    "  slab {j}: covered {} px, depth {depth_pct:.3} % (worst {:.1e}), normal {normal_pct:.3} %, mismatch {} px",
+                    a.covered_cpu, a.worst_depth, a.only_one
+                );
+                // an extra slab covers a few hundred pixels, where one pixel is a large share
+                let slack = if j == 0 {
+                    0.5
+                } else {
+                    100.0 * 4.0 / covered + 1.0
+                };
+                assert!(
+                    depth_pct >= 99.5 - slack,
+                    "{name} {size} slab {j}: depth {depth_pct}%"
+                );
+                assert!(
+                    normal_pct >= 99.5 - slack,
+                    "{name} {size} slab {j}: normal {normal_pct}%"
+                );
+                assert!(
+                    mismatch_pct <= 0.5 + slack,
+                    "{name} {size} slab {j}: coverage mismatch {mismatch_pct}%"
+                );
+            }
+            assert_eq!(
+                g.side().is_some(),
+                cpu.side().is_some(),
+                "{name} {size}: side view"
+            );
+            if let (Some(c), Some(s)) = (cpu.side(), g.side()) {
+                // the probes are the same, but a few of slab 0's pixels differ (at 256², 3 at
+                // the feet, where the peeling and the CPU rasteriser pair a ray's crossings
+                // differently), and a pixel column holds dozens of probes: within a fifth
+                let (c, s) = (c.stats, s.stats);
+                assert!(
+                    s.missed_front.abs_diff(c.missed_front) * 5 <= c.missed_front
+                        && s.missed_both.abs_diff(c.missed_both) * 5 <= c.missed_both + 25,
+                    "{name} {size}: side view {s:?} against {c:?}"
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn gpu_bake_refuses_bad_input_and_oversized_maps() {
     let Some(gpu) = test_gpu() else { return };

@@ -163,6 +163,8 @@ pub struct Row {
     /// Missed outside the blind spot **and deeper than one pixel** / exact hits outside the
     /// blind spot (misses shallower than a pixel are depth quantisation of the maps).
     pub missed_beyond_px_rate: Option<f64>,
+    /// Missed in the blind spot and deeper than one pixel / exact hits in the blind spot.
+    pub missed_beyond_px_blind_rate: Option<f64>,
     /// Distance of `P` outside the exact offset surface for false hits, p95, mm.
     pub false_dist_p95_mm: Option<f64>,
     /// CPU bake time of the maps, ms.
@@ -180,7 +182,7 @@ pub struct Row {
 }
 
 /// The CSV header (the contract's columns first).
-pub const CSV_HEADER: &str = "method,scene,map_size,particles,ns_per_particle,ms_per_step,contact_err_mean_mm,contact_err_p95_mm,normal_err_mean_deg,missed_rate,false_rate,suite,queries,exact_hits,contact_err_max_mm,contact_err_mean_px,contact_err_p95_px,surface_dist_p95_mm,normal_err_p95_deg,missed_visible_rate,blind_hit_rate,blind_missed_rate,tunnel_rate,degenerate_rate,resting_hit_rate,contact_err_p95_swept_mm,miss_depth_p95_mm,miss_depth_max_mm,missed_beyond_px_rate,false_dist_p95_mm,bake_ms,drape_collision_ms_per_step,drape_cloth_ms_per_step,resid_penetrating,resid_max_pen_mm,contact_dist_std_mm";
+pub const CSV_HEADER: &str = "method,scene,map_size,particles,ns_per_particle,ms_per_step,contact_err_mean_mm,contact_err_p95_mm,normal_err_mean_deg,missed_rate,false_rate,suite,queries,exact_hits,contact_err_max_mm,contact_err_mean_px,contact_err_p95_px,surface_dist_p95_mm,normal_err_p95_deg,missed_visible_rate,blind_hit_rate,blind_missed_rate,tunnel_rate,degenerate_rate,resting_hit_rate,contact_err_p95_swept_mm,miss_depth_p95_mm,miss_depth_max_mm,missed_beyond_px_rate,false_dist_p95_mm,bake_ms,drape_collision_ms_per_step,drape_cloth_ms_per_step,resid_penetrating,resid_max_pen_mm,contact_dist_std_mm,missed_beyond_px_blind_rate";
 
 fn f(v: Option<f64>) -> String {
     match v {
@@ -231,6 +233,7 @@ impl Row {
                 .unwrap_or_default(),
             f(self.resid_max_pen_mm),
             f(self.contact_dist_std_mm),
+            f(self.missed_beyond_px_blind_rate),
         ]
         .join(",")
     }
@@ -370,7 +373,7 @@ fn error_row(
     let mut surf = Vec::new();
     let mut miss_depth = Vec::new();
     let mut false_dist = Vec::new();
-    let (mut resting, mut missed_deep) = (0usize, 0usize);
+    let (mut resting, mut missed_deep, mut missed_deep_blind) = (0usize, 0usize, 0usize);
     let pixel_m = pixel_mm / 1e3;
     for (&(a, b), x) in near.iter().zip(exact) {
         let m = match col.detect(a, b) {
@@ -413,7 +416,10 @@ fn error_row(
                 resting += (xc.kind == crate::collide::ContactKind::NearestZ) as usize;
                 miss_depth.push(x.depth_m as f64 * 1e3);
                 // a tunnelling miss (P outside again) counts as deep: the step crossed the body
-                if !x.blind && (!x.p_inside || x.depth_m as f64 > pixel_m || pixel_m.is_nan()) {
+                let deep = !x.p_inside || x.depth_m as f64 > pixel_m || pixel_m.is_nan();
+                if deep && x.blind {
+                    missed_deep_blind += 1;
+                } else if deep {
                     missed_deep += 1;
                 }
             }
@@ -439,6 +445,7 @@ fn error_row(
     row.miss_depth_max_mm = miss_depth.iter().cloned().reduce(f64::max);
     row.miss_depth_p95_mm = percentile(&mut miss_depth, 0.95);
     row.missed_beyond_px_rate = ratio(missed_deep, hits - blind_hits);
+    row.missed_beyond_px_blind_rate = ratio(missed_deep_blind, blind_hits);
     row.false_dist_p95_mm = percentile(&mut false_dist, 0.95);
     row.contact_err_mean_mm = mean(&err);
     row.contact_err_max_mm = err.iter().cloned().reduce(f64::max);
@@ -870,11 +877,11 @@ pub fn markdown(cfg: &BenchConfig, res: &BenchResults, plots: &[String]) -> Stri
         }
     }
     // Errors per scene and map size
-    let _ = writeln!(s, "\n## Error against the exact reference\n\nContact error over queries both call collisions; rates over exact hits (missed) and exact non-hits (false).\n\n| scene | method | map | ns/particle | exact hits (resting) | contact mean / p95 / max (mm) | p95 (px) | p95 swept (mm) | normal mean / p95 (°) | missed | missed outside blind spot | of those deeper than 1 px | miss depth p95 / max (mm) | blind-spot hits | missed in blind spot | false | false dist p95 (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "\n## Error against the exact reference\n\nContact error over queries both call collisions; rates over exact hits (missed) and exact non-hits (false).\n\n| scene | method | map | ns/particle | exact hits (resting) | contact mean / p95 / max (mm) | p95 (px) | p95 swept (mm) | normal mean / p95 (°) | missed | missed outside blind spot | of those deeper than 1 px | miss depth p95 / max (mm) | blind-spot hits | missed in blind spot | of those deeper than 1 px | false | false dist p95 (mm) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in res.rows.iter().filter(|r| r.suite == "scene") {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {:.1} | {} ({}) | {} / {} / {} | {} | {} | {} / {} | {} | {} | {} | {} / {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {:.1} | {} ({}) | {} / {} / {} | {} | {} | {} / {} | {} | {} | {} | {} / {} | {} | {} | {} | {} | {} |",
             r.scene,
             r.method,
             if r.map_size == 0 { "–".into() } else { r.map_size.to_string() },
@@ -895,6 +902,7 @@ pub fn markdown(cfg: &BenchConfig, res: &BenchResults, plots: &[String]) -> Stri
             o(r.miss_depth_max_mm, 3),
             pct(r.blind_hit_rate),
             pct(r.blind_missed_rate),
+            pct(r.missed_beyond_px_blind_rate),
             pct(r.false_rate),
             o(r.false_dist_p95_mm, 3),
         );

@@ -45,14 +45,26 @@ pub const MAX_LAYERS: usize = 8;
 pub const TILE: usize = 8;
 
 /// One crossing of a pixel's front ray with the offset surface.
-#[derive(Debug, Clone, Copy)]
-struct Crossing {
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Crossing {
     /// Front-camera normalised depth.
-    z: f32,
-    /// +1 where the triangle faces the way the nearest surfaces do (an entry), −1 otherwise.
-    facing: i8,
-    /// Encoded interpolated unit normal.
-    normal: [i16; 2],
+    pub z: f32,
+    /// The triangle's facing in the front image (+1 or −1; which of the two marks an entry is
+    /// decided by the nearest crossings of most pixels, so either convention works).
+    pub facing: i8,
+    /// Encoded interpolated unit normal ([`encode_normal`]).
+    pub normal: [i16; 2],
+}
+
+/// Every crossing of each front-camera pixel's ray, in compressed rows: pixel `i` (row-major,
+/// row 0 at the bottom) holds `list[start[i]..start[i + 1]]`. Made by the CPU rasteriser here
+/// or by the GPU baker's depth peeling; [`layered_from_crossings`] turns it into slabs.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Crossings {
+    /// Offsets into `list`, one per pixel plus one.
+    pub start: Vec<u32>,
+    /// The crossings, pixel by pixel (any order within a pixel).
+    pub list: Vec<Crossing>,
 }
 
 /// How the layered bake saw the body.
@@ -98,7 +110,14 @@ pub fn bake_layered(
 ) -> Result<LayeredMaps, BakeError> {
     validate(body, epsilon_m, map_size)?;
     let two = bake_cpu(body, epsilon_m, map_size)?;
-    let frame = two.frame;
+    let crossings = cpu_crossings(body, epsilon_m, &two);
+    Ok(layered_from_crossings(two, crossings))
+}
+
+/// Every crossing of each front ray of `two`'s frame with `body` offset by `epsilon_m`
+/// (the two-map baker's rule: pixel centres, top-left fill, the same offset vertices).
+fn cpu_crossings(body: &TriMesh, epsilon_m: f32, two: &BodyMaps) -> Crossings {
+    let (frame, map_size) = (two.frame, two.size);
     let size = map_size as usize;
     let img: Vec<Vec3> = body
         .positions
@@ -116,7 +135,7 @@ pub fn bake_layered(
         start[i + 1] = start[i] + count[i];
     }
     let mut fill = start.clone();
-    let mut cross = vec![
+    let mut list = vec![
         Crossing {
             z: 0.0,
             facing: 0,
@@ -125,9 +144,29 @@ pub fn bake_layered(
         start[size * size] as usize
     ];
     for_each_crossing(&body.triangles, &img, &body.normals, size, |i, c| {
-        cross[fill[i] as usize] = c;
+        list[fill[i] as usize] = c;
         fill[i] += 1;
     });
+    Crossings { start, list }
+}
+
+/// The layered maps from the two-map bake `two` and every crossing of its front rays
+/// (`crossings`, same frame and size): intervals by winding count, dealt to slabs as the
+/// module docs say. The CPU bake ([`bake_layered`]) and the GPU baker's depth peeling share it.
+pub fn layered_from_crossings(two: BodyMaps, crossings: Crossings) -> LayeredMaps {
+    let frame = two.frame;
+    let map_size = two.size;
+    let epsilon_m = two.epsilon_m;
+    let size = map_size as usize;
+    let Crossings {
+        start,
+        list: mut cross,
+    } = crossings;
+    assert_eq!(
+        start.len(),
+        size * size + 1,
+        "crossings of another map size"
+    );
     // the facing of entries: that of most pixels' nearest crossing
     let mut vote = 0i64;
     let mut stats = LayerStats::default();
@@ -227,14 +266,14 @@ pub fn bake_layered(
         }
         masks.push(m);
     }
-    Ok(LayeredMaps {
+    LayeredMaps {
         slabs,
         boxes,
         masks,
         tiles,
         stats,
         side: None,
-    })
+    }
 }
 
 /// The maps the product collides with (`tryon drape`, the viewer, `tryon stress`, the
@@ -336,9 +375,21 @@ impl LayeredMaps {
     /// front/back view misses points under an edge-on surface (`bake::side::bake_side`); a
     /// body without such misses gets none. Returns whether one was added.
     pub fn add_side_view(&mut self, body: &TriMesh) -> Result<bool, BakeError> {
+        let (eps, size) = (self.slabs[0].epsilon_m, self.slabs[0].size);
+        self.add_side_view_with(body, |t| bake_layered(t, eps, size))
+    }
+
+    /// [`LayeredMaps::add_side_view`] with the turned body's layered maps baked by
+    /// `bake_turned` (at these maps' offset and size; the GPU baker passes its depth peeling).
+    pub fn add_side_view_with<E: From<BakeError>>(
+        &mut self,
+        body: &TriMesh,
+        bake_turned: impl FnOnce(&TriMesh) -> Result<LayeredMaps, E>,
+    ) -> Result<bool, E> {
         self.side = None;
         let s0 = &self.slabs[0];
-        self.side = super::side::bake_side(body, s0.epsilon_m, s0.size, self)?.map(Box::new);
+        self.side = super::side::bake_side_with(body, s0.epsilon_m, s0.size, self, bake_turned)?
+            .map(Box::new);
         Ok(self.side.is_some())
     }
 

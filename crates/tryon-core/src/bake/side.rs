@@ -138,6 +138,20 @@ pub fn bake_side(
     map_size: u32,
     front: &LayeredMaps,
 ) -> Result<Option<SideView>, BakeError> {
+    bake_side_with(body, eps_m, map_size, front, |t| {
+        bake_layered(t, eps_m, map_size)
+    })
+}
+
+/// [`bake_side`] with the turned body's layered maps baked by `bake_turned` (the GPU baker's
+/// depth peeling, or [`bake_layered`]), at the same offset and size.
+pub fn bake_side_with<E: From<BakeError>>(
+    body: &TriMesh,
+    eps_m: f32,
+    map_size: u32,
+    front: &LayeredMaps,
+    bake_turned: impl FnOnce(&TriMesh) -> Result<LayeredMaps, E>,
+) -> Result<Option<SideView>, E> {
     let probes = surface_probes(body, BAKE_PROBES, -1.0, eps_m);
     // the exact judge only for the points the maps call outside (about 1 % on a human body)
     let outside: Vec<Vec3> = probes
@@ -157,7 +171,7 @@ pub fn bake_side(
     if missed.is_empty() {
         return Ok(None);
     }
-    let maps = bake_layered(&turned(body), eps_m, map_size)?;
+    let maps = bake_turned(&turned(body))?;
     let frame = front.slabs[0].frame;
     let size = map_size as usize;
     let tiles = size.div_ceil(TILE);

@@ -4,8 +4,8 @@
 //! them. The panels only read a `&Model` and push commands; [`Model::apply`] is the one place
 //! state changes.
 //!
-//! Loading an avatar (file + GPU bake, then the CPU layered bake with its side view: the maps
-//! the collision reads, as in `tryon drape`), re-baking the maps and meshing a garment run as
+//! Loading an avatar (file + GPU bake, then the layered maps by GPU depth peeling with their side
+//! view: the maps the collision reads, as in `tryon drape`), re-baking the maps and meshing a garment run as
 //! background [`Job`]s, so the UI never stalls; [`Model::progress`] lists what is running.
 //! A request made while a job of the same kind runs is remembered and started when that job
 //! ends (the newest wins), so dragging a slider bakes at most twice, never once per value.
@@ -1060,7 +1060,7 @@ impl Model {
             };
             let t0 = Instant::now();
             let maps = baker.bake(&gpu, &body, eps, size)?;
-            let layers = bake_layers(&body, eps, size);
+            let layers = bake_layers(&gpu, &baker, &body, &maps);
             Ok(AvatarLoad {
                 body,
                 label,
@@ -1094,7 +1094,7 @@ impl Model {
         self.bake_job = Some(Job::spawn(what, &self.wake, move || {
             let t0 = Instant::now();
             let maps = baker.bake(&gpu, &body, key.epsilon_m, key.map_size)?;
-            let layers = bake_layers(&body, key.epsilon_m, key.map_size);
+            let layers = bake_layers(&gpu, &baker, &body, &maps);
             Ok(Bake {
                 maps,
                 layers,
@@ -1366,14 +1366,30 @@ fn short_name(s: &str) -> String {
 /// two maps alone.
 pub const LAYERED_MAX_MAP: u32 = 2048;
 
-/// The layered maps of `body` (CPU bake, with the side view where it is needed), or None when
-/// the body needs no more than the two maps, `size` is over [`LAYERED_MAX_MAP`] or the bake
-/// fails (the two maps are then used, with the reason on stderr).
-fn bake_layers(body: &TriMesh, epsilon_m: f32, size: u32) -> Option<LayeredMaps> {
-    if size > LAYERED_MAX_MAP {
+/// The layered maps of `body` on its GPU bake `two` (depth peeling on the GPU, with the side
+/// view where it is needed: `GpuBaker::bake_for_collision_on`), or None when the body needs
+/// no more than the two maps or the maps are larger than [`LAYERED_MAX_MAP`]. On a software
+/// adapter (lavapipe) the CPU bakes them (`bake::bake_for_collision`: the same maps, measured
+/// 0.29 s against 2.0 s for the MakeHuman male at 1024², `tests/gpu.rs`), as it does when the
+/// GPU fails; if that fails too, the two maps are used, with the reason on stderr.
+fn bake_layers(gpu: &Gpu, baker: &GpuBaker, body: &TriMesh, two: &BodyMaps) -> Option<LayeredMaps> {
+    if two.size > LAYERED_MAX_MAP {
         return None;
     }
-    match crate::bake::bake_for_collision(body, epsilon_m, size) {
+    let on_gpu = if gpu.is_software() {
+        Err("software adapter".to_string())
+    } else {
+        baker
+            .bake_for_collision_on(gpu, body, two.clone())
+            .map_err(|e| e.to_string())
+    };
+    let baked = on_gpu.or_else(|e| {
+        if !gpu.is_software() {
+            eprintln!("tryon: GPU layered bake failed ({e}); baking the layered maps on the CPU");
+        }
+        crate::bake::bake_for_collision(body, two.epsilon_m, two.size).map_err(|e| e.to_string())
+    });
+    match baked {
         Ok(l) if l.needs_layers() => Some(l),
         Ok(_) => None,
         Err(e) => {

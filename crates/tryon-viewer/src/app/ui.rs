@@ -1474,7 +1474,7 @@ fn stats(ui: &mut egui::Ui, model: &Model, st: &UiState) {
                 header(ui, "particles", "cloth particles of the garment");
                 ui.label(format!("{}", model.particles));
                 ui.end_row();
-                header(ui, "last bake", "wall time of the last finished bake: the four maps on the GPU, then the layered maps and side view on the CPU");
+                header(ui, "last bake", "wall time of the last finished bake: the four maps on the GPU, then the layered maps and side view (depth peeling on the GPU; on the CPU with a software adapter such as lavapipe)");
                 ui.label(format!("{:.1} ms", model.bake_ms));
                 header(ui, "simulation", "what the simulation thread is doing");
                 ui.label(state);

@@ -114,6 +114,12 @@ impl Gpu {
         format!("{} / {:?}", info.name, info.backend)
     }
 
+    /// True when the adapter is a software renderer on the CPU (lavapipe, llvmpipe, WARP):
+    /// work the CPU code does as fast (the layered maps' depth peeling) is better done there.
+    pub fn is_software(&self) -> bool {
+        self.adapter.get_info().device_type == wgpu::DeviceType::Cpu
+    }
+
     /// Largest texture side the device accepts.
     pub fn max_texture_side(&self) -> u32 {
         self.device.limits().max_texture_dimension_2d
