@@ -1,5 +1,6 @@
-//! `tryon perf` area `layers`: what the layered depth maps (issue 17) cost against the two
-//! maps on the default t-shirt. One drape with the layered maps; at every step the two maps'
+//! `tryon perf` area `layers`: what the layered depth maps (issue 17), with their side view
+//! where the body needs one, cost against the two maps on the default t-shirt and on the
+//! MakeHuman male. One drape per scene with the layered maps; at every step the two maps'
 //! collision first runs on a copy of the same particles, so both costs are timed on identical
 //! states in the same process (a second drape would follow a different trajectory and meet
 //! different machine load).
@@ -70,12 +71,46 @@ impl BodyCollider for Matched<'_> {
     }
 }
 
-/// Drapes the bundled t-shirt on the bundled mannequin for one simulated second (quick: 10
-/// frames) with the layered maps, timing the two maps beside them at every step.
+/// Drapes the bundled t-shirt on the bundled mannequin (the issue's figure) and, where
+/// `cfg.data` holds them, the GarmentCode t-shirt on the MakeHuman male (a body with a side
+/// view), each for one simulated second (quick: 10 frames) with the layered maps, timing the
+/// two maps beside them at every step.
 pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
     let params = SimParams::default();
+    let mut rows = measure("mannequin + tshirt", default_scene(&params)?, cfg, &params)?;
+    let male = cfg.data.join("avatars/makehuman-male.glb");
+    let shirt = cfg.data.join("patterns/garmentcode/tshirt.json");
+    if male.exists() && shirt.exists() {
+        let scene = crate::scene::Scene::load(
+            &male,
+            "m",
+            &crate::scene::GarmentSpec::Pattern(shirt),
+            &params,
+        )?;
+        rows.extend(measure(
+            "MakeHuman male + GarmentCode tshirt",
+            scene,
+            cfg,
+            &params,
+        )?);
+    } else {
+        eprintln!(
+            "NOTICE: perf layers: {} or {} not found, the MakeHuman case skipped",
+            male.display(),
+            shirt.display()
+        );
+    }
+    Ok(rows)
+}
+
+fn measure(
+    name: &str,
+    scene: crate::scene::Scene,
+    cfg: &PerfConfig,
+    params: &SimParams,
+) -> anyhow::Result<Vec<PerfRow>> {
+    let params = params.clone();
     let frames = if cfg.quick { 10 } else { 60 };
-    let scene = default_scene(&params)?;
     // as `tryon drape` bakes them: with the side view where the body needs one
     let layered = bake_for_collision(&scene.body, params.epsilon_m, params.map_size)?;
     let side = layered.side().is_some();
@@ -101,7 +136,7 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
     let extra = layered.slabs.len().saturating_sub(1) * 2;
     let two_s = m.two_ns.load(Ordering::Relaxed) as f64 * 1e-9;
     let layered_s = m.layered_ns.load(Ordering::Relaxed) as f64 * 1e-9;
-    let case = format!("mannequin + tshirt, {particles} particles, {frames} frames");
+    let case = format!("{name}, {particles} particles, {frames} frames");
     let row = |variant: String, s: f64, contacts: u64, note: String| PerfRow {
         area: "layers".into(),
         case: case.clone(),

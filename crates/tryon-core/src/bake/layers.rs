@@ -40,6 +40,9 @@ use rayon::prelude::*;
 /// Most depth layers per camera ray kept (entries plus exits): 4 slabs.
 pub const MAX_LAYERS: usize = 8;
 
+/// Fewest particles for which the layered collision's scans run on the thread pool.
+const PARALLEL_MIN: usize = 4096;
+
 /// Side of the square tiles, pixels, by which a particle finds whether an extra slab may touch
 /// it (the extra slabs cover a few small regions: fingers, toes, ears).
 pub const TILE: usize = 8;
@@ -523,27 +526,26 @@ impl LayeredMaps {
         if self.slabs.len() == 1 {
             return stats;
         }
-        // the box of every free particle's step: a slab outside it is skipped with one test
-        let steps = (0..pos.len())
-            .into_par_iter()
-            .filter(|&i| !pinned[i])
-            .fold(
-                || Aabb::EMPTY,
-                |mut b, i| {
-                    b.grow(prev[i]);
-                    b.grow(pos[i]);
-                    b
-                },
-            )
-            .reduce(|| Aabb::EMPTY, |a, b| a.union(&b));
-        for (j, slab) in self.slabs.iter().enumerate().skip(1) {
-            if !steps.overlaps(&self.boxes[j]) {
-                continue;
+        // which extra slabs each free particle's step may touch, one bit per slab, in one pass
+        // (parallel only where there are enough particles to pay for waking the pool: the
+        // side view runs this on the few particles it gathers)
+        let n = pos.len();
+        let touches = |i: usize, a: Vec3, b: Vec3| -> u8 {
+            if pinned[i] {
+                return 0;
             }
-            let idx: Vec<usize> = (0..pos.len())
+            (1..self.slabs.len()).fold(0u8, |m, j| m | ((self.may_touch(j, a, b) as u8) << j))
+        };
+        let mut mask: Vec<u8> = if n >= PARALLEL_MIN {
+            (0..n)
                 .into_par_iter()
-                .filter(|&i| !pinned[i] && self.may_touch(j, prev[i], pos[i]))
-                .collect();
+                .map(|i| touches(i, prev[i], pos[i]))
+                .collect()
+        } else {
+            (0..n).map(|i| touches(i, prev[i], pos[i])).collect()
+        };
+        for (j, slab) in self.slabs.iter().enumerate().skip(1) {
+            let idx: Vec<usize> = (0..n).filter(|&i| mask[i] >> j & 1 == 1).collect();
             if idx.is_empty() {
                 continue;
             }
@@ -568,6 +570,10 @@ impl LayeredMaps {
                 pos[i] = lx[k];
                 vel[i] = lv[k];
                 in_contact[i] |= hit[k];
+                if hit[k] {
+                    // moved by this slab's response: the later slabs it may touch from here
+                    mask[i] = touches(i, prev[i], pos[i]);
+                }
             }
             stats.contacts += s.contacts;
             stats.degenerate += s.degenerate;
