@@ -443,7 +443,13 @@ impl LayeredMaps {
     /// True when the step `a → b` (world metres) may touch slab `j > 0`: it meets the slab's
     /// box, and (a step shorter than a tile) an end lies in a tile the slab covers or borders.
     fn may_touch(&self, j: usize, a: Vec3, b: Vec3) -> bool {
-        if !crate::collide::segment_meets_box(a, b, &self.boxes[j]) {
+        // the step's own box first (six comparisons), then the exact slab test
+        let (lo, hi) = (a.min(b), a.max(b));
+        let bx = &self.boxes[j];
+        if lo.cmpgt(bx.max).any() || hi.cmplt(bx.min).any() {
+            return false;
+        }
+        if !crate::collide::segment_meets_box(a, b, bx) {
             return false;
         }
         let s = &self.slabs[j];
