@@ -111,6 +111,30 @@ fn a_sheet_over_a_hand_in_front_of_a_torso_ends_outside_and_falls_into_the_gap()
     );
 }
 
+/// The bundled mannequin's mesh.
+fn bundled_mannequin() -> TriMesh {
+    tryon::scene::load_avatar(
+        &tryon::scene::default_avatar_path(),
+        tryon::mesh::import::Units::M,
+    )
+    .expect("the bundled mannequin")
+    .mesh
+}
+
+/// The shared MakeHuman male, or None (with a notice) where the shared data is absent.
+fn makehuman_male() -> Option<TriMesh> {
+    let male = tryon::bench::queries::default_data_dir().join("avatars/makehuman-male.glb");
+    if !male.exists() {
+        eprintln!(
+            "NOTICE: skipping the MakeHuman half: {} not found",
+            male.display()
+        );
+        return None;
+    }
+    let m = tryon::scene::load_avatar(&male, tryon::mesh::import::Units::M);
+    Some(m.expect("the MakeHuman male").mesh)
+}
+
 /// The side camera question of issue 17 (`tryon perf --only side`), as a property: on the
 /// MakeHuman male, points 1-10 mm under the skin that the front/back layered maps call
 /// outside are mostly seen inside by maps baked from the side, so the two views together miss
@@ -120,26 +144,13 @@ fn a_sheet_over_a_hand_in_front_of_a_torso_ends_outside_and_falls_into_the_gap()
 fn a_side_view_sees_inside_where_the_front_and_back_maps_do_not() {
     use tryon::bench::perf_side::side_figures;
     let eps = SimParams::default().epsilon_m;
-    let mannequin = tryon::scene::load_avatar(
-        &tryon::scene::default_avatar_path(),
-        tryon::mesh::import::Units::M,
-    )
-    .expect("the bundled mannequin")
-    .mesh;
+    let mannequin = bundled_mannequin();
     let (m, _, _) = side_figures(&mannequin, eps, 1024, 4000).expect("mannequin");
     assert!(m.inside > 3000 && m.outside > 3000, "{m:?}");
     assert_eq!(m.missed_front, 0, "{m:?}");
-    let male = tryon::bench::queries::default_data_dir().join("avatars/makehuman-male.glb");
-    if !male.exists() {
-        eprintln!(
-            "NOTICE: skipping the MakeHuman half: {} not found",
-            male.display()
-        );
+    let Some(body) = makehuman_male() else {
         return;
-    }
-    let body = tryon::scene::load_avatar(&male, tryon::mesh::import::Units::M)
-        .expect("the MakeHuman male")
-        .mesh;
+    };
     let (f, _, _) = side_figures(&body, eps, 1024, 4000).expect("MakeHuman male");
     eprintln!("mannequin {m:?}\nMakeHuman male {f:?}");
     assert!(f.missed_both * 10 <= f.missed_front, "{f:?}");
@@ -160,25 +171,12 @@ fn the_side_view_stops_steps_the_front_and_back_maps_let_into_the_body() {
     use tryon::collide::{ContactParams, ParticleView};
     let p = SimParams::default();
     let eps = p.epsilon_m;
-    let mannequin = tryon::scene::load_avatar(
-        &tryon::scene::default_avatar_path(),
-        tryon::mesh::import::Units::M,
-    )
-    .expect("the bundled mannequin")
-    .mesh;
+    let mannequin = bundled_mannequin();
     let mut m = bake_layered(&mannequin, eps, 1024).expect("bake");
     assert!(!m.add_side_view(&mannequin).expect("side bake"));
-    let male = tryon::bench::queries::default_data_dir().join("avatars/makehuman-male.glb");
-    if !male.exists() {
-        eprintln!(
-            "NOTICE: skipping the MakeHuman half: {} not found",
-            male.display()
-        );
+    let Some(body) = makehuman_male() else {
         return;
-    }
-    let body = tryon::scene::load_avatar(&male, tryon::mesh::import::Units::M)
-        .expect("the MakeHuman male")
-        .mesh;
+    };
     let front = bake_layered(&body, eps, 1024).expect("bake");
     let mut both = front.clone();
     assert!(both.add_side_view(&body).expect("side bake"));

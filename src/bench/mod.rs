@@ -108,46 +108,23 @@ impl Collider<'_> {
         pinned: &[bool],
         in_contact: &mut [bool],
     ) -> CollisionStats {
+        let view = ParticleView {
+            prev,
+            pos,
+            vel,
+            pinned,
+            in_contact,
+        };
+        let with_mode = |mode| ContactParams {
+            mode,
+            ..ContactParams::from(p)
+        };
         match self {
-            Collider::Image(maps, mode) => crate::collide::collide_particles(
-                maps,
-                &ContactParams {
-                    mode: *mode,
-                    ..ContactParams::from(p)
-                },
-                ParticleView {
-                    prev,
-                    pos,
-                    vel,
-                    pinned,
-                    in_contact,
-                },
-            ),
-            Collider::Exact(e) => collide_exact(
-                e,
-                false,
-                &ContactParams::from(p),
-                ParticleView {
-                    prev,
-                    pos,
-                    vel,
-                    pinned,
-                    in_contact,
-                },
-            ),
-            Collider::Layered(l) => l.collide(
-                &ContactParams {
-                    mode: CollisionMode::Continuous,
-                    ..ContactParams::from(p)
-                },
-                ParticleView {
-                    prev,
-                    pos,
-                    vel,
-                    pinned,
-                    in_contact,
-                },
-            ),
+            Collider::Image(maps, mode) => {
+                crate::collide::collide_particles(maps, &with_mode(*mode), view)
+            }
+            Collider::Exact(e) => collide_exact(e, false, &ContactParams::from(p), view),
+            Collider::Layered(l) => l.collide(&with_mode(CollisionMode::Continuous), view),
         }
     }
 }

@@ -613,6 +613,24 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchResults> {
             paper: scene.paper,
         });
 
+        // one row of the scene suite: `col` timed on the recorded steps and judged on the near
+        // queries (`map_size` 0 and `pixel_mm` NaN for the exact reference)
+        let scene_row = |col: &Collider<'_>, method: Method, map_size: u32, bake_ms, pixel_mm| {
+            let ms = time_query_set(col, &scene.params, &qs, cfg.quick);
+            let mut row = Row {
+                suite: "scene",
+                method: method.name(),
+                scene: scene.name.clone(),
+                map_size,
+                particles: qs.particles(),
+                ms_per_step: ms,
+                ns_per_particle: ms * 1e6 / qs.particles().max(1) as f64,
+                bake_ms,
+                ..Default::default()
+            };
+            error_row(col, &near, &answers, &exact, pixel_mm, &mut row);
+            row
+        };
         // (3) image-space methods at every map size
         for &size in &cfg.map_sizes {
             pb.set_message(format!("{}: map {size}", scene.name));
@@ -633,19 +651,7 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchResults> {
             for method in [Method::Continuous, Method::Discrete] {
                 let Some(mode) = method.mode() else { continue };
                 let col = Collider::Image(&maps, mode);
-                let ms = time_query_set(&col, &scene.params, &qs, cfg.quick);
-                let mut row = Row {
-                    suite: "scene",
-                    method: method.name(),
-                    scene: scene.name.clone(),
-                    map_size: size,
-                    particles: qs.particles(),
-                    ms_per_step: ms,
-                    ns_per_particle: ms * 1e6 / qs.particles().max(1) as f64,
-                    bake_ms: Some(bake_ms),
-                    ..Default::default()
-                };
-                error_row(&col, &near, &answers, &exact, pixel_mm, &mut row);
+                let mut row = scene_row(&col, method, size, Some(bake_ms), pixel_mm);
                 if size == cfg.main_map_size {
                     let run = if method == Method::Continuous {
                         &rec
@@ -663,37 +669,19 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchResults> {
                 let layered = crate::bake::bake_for_collision(&scene.body, eps, size)?;
                 let bake_ms = t.elapsed().as_secs_f64() * 1e3;
                 let col = Collider::Layered(&layered);
-                let ms = time_query_set(&col, &scene.params, &qs, cfg.quick);
-                let mut row = Row {
-                    suite: "scene",
-                    method: Method::Layered.name(),
-                    scene: scene.name.clone(),
-                    map_size: size,
-                    particles: qs.particles(),
-                    ms_per_step: ms,
-                    ns_per_particle: ms * 1e6 / qs.particles().max(1) as f64,
-                    bake_ms: Some(bake_ms),
-                    ..Default::default()
-                };
-                error_row(&col, &near, &answers, &exact, pixel_mm, &mut row);
-                res.rows.push(row);
+                res.rows.push(scene_row(
+                    &col,
+                    Method::Layered,
+                    size,
+                    Some(bake_ms),
+                    pixel_mm,
+                ));
             }
         }
         // (4) the exact reference on the same queries
         pb.set_message(format!("{}: exact timing", scene.name));
         let col = Collider::Exact(&exact);
-        let ms = time_query_set(&col, &scene.params, &qs, cfg.quick);
-        let mut row = Row {
-            suite: "scene",
-            method: Method::Exact.name(),
-            scene: scene.name.clone(),
-            map_size: 0,
-            particles: qs.particles(),
-            ms_per_step: ms,
-            ns_per_particle: ms * 1e6 / qs.particles().max(1) as f64,
-            ..Default::default()
-        };
-        error_row(&col, &near, &answers, &exact, f64::NAN, &mut row);
+        let mut row = scene_row(&col, Method::Exact, 0, None, f64::NAN);
         row.contact_err_mean_px = None;
         row.contact_err_p95_px = None;
         residual(&body_exact, scene, &exact_run, &mut row, true);

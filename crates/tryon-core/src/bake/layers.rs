@@ -443,13 +443,7 @@ impl LayeredMaps {
     /// True when the step `a → b` (world metres) may touch slab `j > 0`: it meets the slab's
     /// box, and (a step shorter than a tile) an end lies in a tile the slab covers or borders.
     fn may_touch(&self, j: usize, a: Vec3, b: Vec3) -> bool {
-        // the step's own box first (six comparisons), then the exact slab test
-        let (lo, hi) = (a.min(b), a.max(b));
-        let bx = &self.boxes[j];
-        if lo.cmpgt(bx.max).any() || hi.cmplt(bx.min).any() {
-            return false;
-        }
-        if !crate::collide::segment_meets_box(a, b, bx) {
+        if !crate::collide::segment_meets_box(a, b, &self.boxes[j]) {
             return false;
         }
         let s = &self.slabs[j];
@@ -474,35 +468,14 @@ impl LayeredMaps {
     /// particles, then on each extra slab for the free particles whose step `prev → pos` may
     /// touch it ([`TILE`] mask; gathered, run through the same kernel, scattered back), then
     /// through the side view where there is one.
-    pub fn collide(&self, params: &ContactParams, particles: ParticleView<'_>) -> CollisionStats {
-        let ParticleView {
-            prev,
-            pos,
-            vel,
-            pinned,
-            in_contact,
-        } = particles;
-        let mut stats = self.collide_front(
-            params,
-            ParticleView {
-                prev,
-                pos: &mut *pos,
-                vel: &mut *vel,
-                pinned,
-                in_contact: &mut *in_contact,
-            },
-        );
+    pub fn collide(
+        &self,
+        params: &ContactParams,
+        mut particles: ParticleView<'_>,
+    ) -> CollisionStats {
+        let mut stats = self.collide_front(params, particles.reborrow());
         if let Some(side) = &self.side {
-            let s = side.collide(
-                params,
-                ParticleView {
-                    prev,
-                    pos,
-                    vel,
-                    pinned,
-                    in_contact,
-                },
-            );
+            let s = side.collide(params, particles);
             stats.contacts += s.contacts;
             stats.degenerate += s.degenerate;
         }
@@ -510,7 +483,15 @@ impl LayeredMaps {
     }
 
     /// [`LayeredMaps::collide`] through the front/back slabs only.
-    fn collide_front(&self, params: &ContactParams, particles: ParticleView<'_>) -> CollisionStats {
+    fn collide_front(
+        &self,
+        params: &ContactParams,
+        mut particles: ParticleView<'_>,
+    ) -> CollisionStats {
+        let mut stats = collide_particles(&self.slabs[0], params, particles.reborrow());
+        if self.slabs.len() == 1 {
+            return stats;
+        }
         let ParticleView {
             prev,
             pos,
@@ -518,20 +499,6 @@ impl LayeredMaps {
             pinned,
             in_contact,
         } = particles;
-        let mut stats = collide_particles(
-            &self.slabs[0],
-            params,
-            ParticleView {
-                prev,
-                pos: &mut *pos,
-                vel: &mut *vel,
-                pinned,
-                in_contact: &mut *in_contact,
-            },
-        );
-        if self.slabs.len() == 1 {
-            return stats;
-        }
         // which extra slabs each free particle's step may touch, one bit per slab, in one pass
         // (parallel only where there are enough particles to pay for waking the pool: the
         // side view runs this on the few particles it gathers)
@@ -555,31 +522,13 @@ impl LayeredMaps {
             if idx.is_empty() {
                 continue;
             }
-            let lp: Vec<Vec3> = idx.iter().map(|&i| prev[i]).collect();
-            let mut lx: Vec<Vec3> = idx.iter().map(|&i| pos[i]).collect();
-            let mut lv: Vec<Vec3> = idx.iter().map(|&i| vel[i]).collect();
-            let free = vec![false; idx.len()];
-            let mut hit = vec![false; idx.len()];
             // the plain view: an extra slab is read by few particles, not worth packing
-            let s = collide_particles_with(
-                slab,
-                params,
-                ParticleView {
-                    prev: &lp,
-                    pos: &mut lx,
-                    vel: &mut lv,
-                    pinned: &free,
-                    in_contact: &mut hit,
-                },
-            );
-            for (k, &i) in idx.iter().enumerate() {
-                pos[i] = lx[k];
-                vel[i] = lv[k];
-                in_contact[i] |= hit[k];
-                if hit[k] {
-                    // moved by this slab's response: the later slabs it may touch from here
-                    mask[i] = touches(i, prev[i], pos[i]);
-                }
+            let (s, hit) = collide_gathered(&idx, None, prev, pos, vel, in_contact, |v| {
+                collide_particles_with(slab, params, v)
+            });
+            for (&i, _) in idx.iter().zip(&hit).filter(|(_, &h)| h) {
+                // moved by this slab's response: the later slabs it may touch from here
+                mask[i] = touches(i, prev[i], pos[i]);
             }
             stats.contacts += s.contacts;
             stats.degenerate += s.degenerate;
@@ -591,6 +540,41 @@ impl LayeredMaps {
     pub fn extra_bytes(&self) -> usize {
         self.slabs.iter().skip(1).map(|s| s.bytes()).sum()
     }
+}
+
+/// A collision pass `run` on gathered copies of the particles `idx`: positions and velocities
+/// turned by `turn` first (the side view's frame) and back after, where given. Only the
+/// particles that collided are written back (the kernel changes no other), so the rest keep
+/// their bits. Returns the pass's counters and which of `idx` collided.
+pub(crate) fn collide_gathered(
+    idx: &[usize],
+    turn: Option<glam::Quat>,
+    prev: &[Vec3],
+    pos: &mut [Vec3],
+    vel: &mut [Vec3],
+    in_contact: &mut [bool],
+    run: impl FnOnce(ParticleView<'_>) -> CollisionStats,
+) -> (CollisionStats, Vec<bool>) {
+    let into = |v: Vec3| turn.map_or(v, |q| q * v);
+    let lp: Vec<Vec3> = idx.iter().map(|&i| into(prev[i])).collect();
+    let mut lx: Vec<Vec3> = idx.iter().map(|&i| into(pos[i])).collect();
+    let mut lv: Vec<Vec3> = idx.iter().map(|&i| into(vel[i])).collect();
+    let free = vec![false; idx.len()];
+    let mut hit = vec![false; idx.len()];
+    let stats = run(ParticleView {
+        prev: &lp,
+        pos: &mut lx,
+        vel: &mut lv,
+        pinned: &free,
+        in_contact: &mut hit,
+    });
+    let back = |v: Vec3| turn.map_or(v, |q| q.inverse() * v);
+    for (k, &i) in idx.iter().enumerate().filter(|(k, _)| hit[*k]) {
+        pos[i] = back(lx[k]);
+        vel[i] = back(lv[k]);
+        in_contact[i] = true;
+    }
+    (stats, hit)
 }
 
 impl crate::sim::BodyCollider for LayeredMaps {

@@ -258,29 +258,10 @@ impl SideView {
         if idx.is_empty() {
             return CollisionStats::default();
         }
-        let q = self.turn;
-        let lp: Vec<Vec3> = idx.iter().map(|&i| q * prev[i]).collect();
-        let mut lx: Vec<Vec3> = idx.iter().map(|&i| q * pos[i]).collect();
-        let mut lv: Vec<Vec3> = idx.iter().map(|&i| q * vel[i]).collect();
-        let free = vec![false; idx.len()];
-        let mut hit = vec![false; idx.len()];
-        let stats = self.maps.collide(
-            params,
-            ParticleView {
-                prev: &lp,
-                pos: &mut lx,
-                vel: &mut lv,
-                pinned: &free,
-                in_contact: &mut hit,
-            },
-        );
-        let back = q.inverse();
-        for (k, &i) in idx.iter().enumerate().filter(|(k, _)| hit[*k]) {
-            pos[i] = back * lx[k];
-            vel[i] = back * lv[k];
-            in_contact[i] = true;
-        }
-        stats
+        super::layers::collide_gathered(&idx, Some(self.turn), prev, pos, vel, in_contact, |v| {
+            self.maps.collide(params, v)
+        })
+        .0
     }
 
     /// The side view's detection of one step `prev → p` (world metres) where the collision
@@ -299,10 +280,5 @@ impl SideView {
             }
             Detection::Outside => Detection::Outside,
         }
-    }
-
-    /// Bytes held by the side maps.
-    pub fn bytes(&self) -> usize {
-        self.maps.slabs.iter().map(|s| s.bytes()).sum::<usize>() + self.need.len()
     }
 }

@@ -79,6 +79,17 @@ impl<'a> ParticleView<'a> {
             in_contact: &mut c.in_contact,
         }
     }
+
+    /// The same particles for one more pass (the view stays usable after it).
+    pub fn reborrow(&mut self) -> ParticleView<'_> {
+        ParticleView {
+            prev: self.prev,
+            pos: &mut *self.pos,
+            vel: &mut *self.vel,
+            pinned: self.pinned,
+            in_contact: &mut *self.in_contact,
+        }
+    }
 }
 
 /// Counters of one collision pass.
@@ -94,9 +105,13 @@ pub struct CollisionStats {
 /// enough that two threads balance on a 20k-particle garment.
 const CHUNK: usize = 1024;
 
-/// True when the segment `a → b` meets the box (slab test).
+/// True when the segment `a → b` meets the box (slab test, after the cheap rejection of a
+/// segment whose own box misses it).
 #[inline]
 pub(crate) fn segment_meets_box(a: Vec3, b: Vec3, bx: &crate::mesh::Aabb) -> bool {
+    if a.min(b).cmpgt(bx.max).any() || a.max(b).cmplt(bx.min).any() {
+        return false;
+    }
     let d = b - a;
     let (mut t0, mut t1) = (0.0f32, 1.0f32);
     for k in 0..3 {

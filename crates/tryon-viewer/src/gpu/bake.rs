@@ -194,7 +194,7 @@ impl GpuBaker {
         let up = self.upload(gpu, body, map_size, false)?;
         for side in [Side::Front, Side::Back] {
             let bind = self.bind(gpu, &frame, epsilon_m, side, None)?;
-            self.draw(gpu, &self.pipeline, &bind, &up)?;
+            self.draw_into(gpu, &self.pipeline, &bind, &up, 1)?;
             let normals = read_texture(gpu, &up.targets[0], 8)?;
             let depth = read_texture(gpu, &up.targets[1], 4)?;
             fill_side(maps.side_mut(side), map_size, &normals, &depth);
@@ -236,18 +236,14 @@ impl GpuBaker {
             layers.push(layer);
         }
         // compressed rows in map order (row 0 at the bottom), each pixel's crossings nearest first
-        let mut start = vec![0u32; n * n + 1];
-        for map_i in 0..n * n {
-            let (x, y) = (map_i % n, map_i / n);
-            let fb = (n - 1 - y) * n + x;
-            start[map_i + 1] =
-                start[map_i] + layers.iter().filter(|l| l[fb].is_some()).count() as u32;
-        }
-        let mut list = Vec::with_capacity(start[n * n] as usize);
+        let mut start = Vec::with_capacity(n * n + 1);
+        start.push(0u32);
+        let mut list = Vec::new();
         for map_i in 0..n * n {
             let (x, y) = (map_i % n, map_i / n);
             let fb = (n - 1 - y) * n + x;
             list.extend(layers.iter().filter_map(|l| l[fb]));
+            start.push(list.len() as u32);
         }
         Ok(layered_from_crossings(two, Crossings { start, list }))
     }
@@ -394,18 +390,8 @@ impl GpuBaker {
         })
     }
 
-    /// One pass of `pipeline` over the uploaded body into the normal and linear depth targets.
-    fn draw(
-        &self,
-        gpu: &Gpu,
-        pipeline: &wgpu::RenderPipeline,
-        bind: &wgpu::BindGroup,
-        up: &Upload,
-    ) -> Result<(), GpuError> {
-        self.draw_into(gpu, pipeline, bind, up, 1)
-    }
-
-    /// [`GpuBaker::draw`] with the linear depth written to target `depth_target`.
+    /// One pass of `pipeline` over the uploaded body into the normal target and the linear
+    /// depth target `depth_target` (1, or 3 for the peeling's second).
     fn draw_into(
         &self,
         gpu: &Gpu,
