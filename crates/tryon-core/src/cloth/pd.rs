@@ -105,8 +105,10 @@ pub struct PdSolver {
     /// `m_i / h²` (pinned: times [`PIN_MASS_FACTOR`]), kg/s².
     mass_h2: Vec<f32>,
     factor: Factor,
-    /// What the factor was built for: topology fingerprint, pins, step, stiffnesses.
-    key: (u64, u64, u32, [u32; 4]),
+    /// What the factor was built for: topology fingerprint and pins, then step and
+    /// stiffnesses.
+    topology: TopologyKey,
+    step: (u32, [u32; 4]),
     /// Scratch: each constraint's `w (p − A x)`, newtons.
     wp: Vec<Vec3>,
     /// Scratch: the right-hand side / the solved change, newtons / metres.
@@ -136,10 +138,18 @@ fn pins_hash(cloth: &Cloth) -> u64 {
     h
 }
 
-fn key_of(cloth: &Cloth, p: &SimParams, h_s: f32) -> (u64, u64, u32, [u32; 4]) {
+/// The part of a factor's key that depends on the cloth: topology fingerprint and pins (hashed
+/// once a frame by the integrator, not at every step).
+pub type TopologyKey = (u64, u64);
+
+/// [`TopologyKey`] of `cloth`.
+pub fn topology_key(cloth: &Cloth) -> TopologyKey {
+    (super::xpbd::fingerprint(cloth), pins_hash(cloth))
+}
+
+/// The part of a factor's key that depends on the step and the parameters.
+fn step_key(p: &SimParams, h_s: f32) -> (u32, [u32; 4]) {
     (
-        super::xpbd::fingerprint(cloth),
-        pins_hash(cloth),
         h_s.to_bits(),
         [
             p.stretch_stiffness_n_per_m.to_bits(),
@@ -265,7 +275,8 @@ impl PdSolver {
             incident,
             mass_h2: mass_h2_f32,
             factor,
-            key: key_of(cloth, p, h_s),
+            topology: topology_key(cloth),
+            step: step_key(p, h_s),
             rhs: vec![Vec3::ZERO; n],
             prev_iter: vec![Vec3::ZERO; n],
             prev_prev: vec![Vec3::ZERO; n],
@@ -275,7 +286,18 @@ impl PdSolver {
     /// True when this factor was built for `cloth`'s topology, masses and pins, for `p`'s
     /// stiffnesses and for steps of `h_s` seconds.
     pub fn fits(&self, cloth: &Cloth, p: &SimParams, h_s: f32) -> bool {
-        self.key == key_of(cloth, p, h_s)
+        self.topology == topology_key(cloth) && self.fits_step(p, h_s)
+    }
+
+    /// True when this factor was built for a cloth of topology key `topology`.
+    pub fn fits_topology(&self, topology: TopologyKey) -> bool {
+        self.topology == topology
+    }
+
+    /// True when this factor was built for `p`'s stiffnesses and steps of `h_s` seconds (the
+    /// cloth's side is [`PdSolver::fits_topology`]).
+    pub fn fits_step(&self, p: &SimParams, h_s: f32) -> bool {
+        self.step == step_key(p, h_s)
     }
 
     /// Number of constraints.

@@ -169,19 +169,31 @@ impl Integrator for Xpbd {
 /// phase's small steps while sewn edges are torn ([`pd::placing`], decided at the start of each
 /// frame from the cloth and the clock). Sleeping particles take part in the solve and are put
 /// back where they were after it.
+///
+/// Factors are kept for the last [`PD_FACTORS_KEPT`] step lengths, so that frames alternating
+/// between placement steps and large steps (and the guard's halvings) do not refactor the
+/// matrix at every switch (measured on the default t-shirt: about 30 ms a refactor, a dozen
+/// switches in the first half second).
 pub struct Pd {
-    solver: Option<pd::PdSolver>,
+    /// Most recently used first; all of the cloth's current topology.
+    solvers: Vec<pd::PdSolver>,
+    /// The cloth's topology key, hashed once a frame.
+    topology: Option<pd::TopologyKey>,
     /// The frame's steps are placement steps.
     placing: bool,
     y: Vec<glam::Vec3>,
     x: Vec<glam::Vec3>,
 }
 
+/// Factors the PD strategy keeps, one per step length (placement, large, one halving).
+pub const PD_FACTORS_KEPT: usize = 3;
+
 impl Pd {
     /// A strategy for a garment that starts being placed.
     pub fn new() -> Pd {
         Pd {
-            solver: None,
+            solvers: Vec::new(),
+            topology: None,
             placing: true,
             y: Vec::new(),
             x: Vec::new(),
@@ -203,6 +215,9 @@ impl Integrator for Pd {
     fn begin_frame(&mut self, cloth: &Cloth, _p: &SimParams, _asleep: Option<&[bool]>, t: f64) {
         // a garment starts being placed; later frames place while sewn edges are torn
         self.placing = t <= 0.0 || pd::placing(cloth, t);
+        let topology = pd::topology_key(cloth);
+        self.solvers.retain(|s| s.fits_topology(topology));
+        self.topology = Some(topology);
     }
 
     fn schedule(&self, p: &SimParams, _plan: &StepPlan, halvings: u32) -> (u32, f32) {
@@ -212,9 +227,14 @@ impl Integrator for Pd {
 
     fn step(&mut self, s: StepInput<'_>) -> u32 {
         let (c, p, h) = (s.cloth, s.params, s.h_s);
-        let solver = match self.solver.take() {
-            Some(v) if v.fits(c, p, h) => v,
-            _ => match pd::PdSolver::new(c, p, h) {
+        if self.topology.is_none() {
+            // stepped without a frame start (a direct caller): hash the topology now
+            self.begin_frame(c, p, s.asleep, s.time_s);
+        }
+        let found = self.solvers.iter().position(|v| v.fits_step(p, h));
+        let solver = match found {
+            Some(k) => self.solvers.remove(k),
+            None => match pd::PdSolver::new(c, p, h) {
                 Ok(v) => v,
                 Err(e) => {
                     // positive masses make the matrix positive definite: only out of memory
@@ -225,7 +245,9 @@ impl Integrator for Pd {
                 }
             },
         };
-        let solver = self.solver.insert(solver);
+        self.solvers.insert(0, solver);
+        self.solvers.truncate(PD_FACTORS_KEPT);
+        let solver = &mut self.solvers[0];
         let iterations = pd::steps_and_iterations(p, self.placing).1;
         let drag = pd::settle_drag_per_s(s.time_s);
         pd::predict(c, p, h, s.gravity_scale, drag, &mut self.y);
