@@ -359,18 +359,38 @@ fn check_mannequin(mesh: &tryon::TriMesh, m: &Measurements) {
     assert!((g.chest_m - m.chest_m).abs() < 0.01, "chest {g:?}");
     assert!((g.waist_m - m.waist_m).abs() < 0.01, "waist {g:?}");
     assert!((g.hips_m - m.hips_m).abs() < 0.01, "hips {g:?}");
-    // arms separate from the torso at chest height, legs separate at knee height
+    // arms separate from the torso at chest height (A-pose) or above it (T-pose), legs
+    // separate at knee height
     let big = |y: f32| {
         slice_loops(mesh, y)
             .iter()
             .filter(|l| l.closed && l.area_m2 > 1e-3)
             .count()
     };
-    assert_eq!(
-        big(0.72 * m.height_m),
-        3,
-        "torso + two arms at chest height"
-    );
+    if m.arm_angle_deg >= 30.0 {
+        assert_eq!(
+            big(0.72 * m.height_m),
+            3,
+            "torso + two arms at chest height"
+        );
+    } else {
+        assert_eq!(big(0.72 * m.height_m), 1, "only the torso at chest height");
+        // the arms reach out at shoulder height: the fingertips are level with the shoulders
+        // to within the arm's drop at the asked angle (plus the hand's half-thickness)
+        let tips = mesh
+            .positions
+            .iter()
+            .filter(|p| p.x.abs() > f.bbox_max_m[0] - 0.05)
+            .map(|p| p.y)
+            .fold(0.0f32, f32::max);
+        let drop = 0.805 * m.height_m - tips;
+        let allowed = m.arm_length_m * m.arm_angle_deg.to_radians().sin() + 0.08;
+        assert!(
+            drop.abs() < allowed,
+            "fingertips {drop} m below the shoulders at {} degrees",
+            m.arm_angle_deg
+        );
+    }
     assert_eq!(big(0.30 * m.height_m), 2, "two legs at knee height");
     // facing +Z: the feet stick out forwards
     assert!(f.bbox_max_m[2] > -f.bbox_min_m[2]);
@@ -394,6 +414,7 @@ fn mannequin_follows_other_measurements() {
         shoulder_width_m: 0.37,
         inseam_m: 0.74,
         arm_length_m: 0.52,
+        arm_angle_deg: 45.0,
     };
     let mesh = make_mannequin(&m).unwrap();
     check_mannequin(&mesh, &m);
@@ -402,4 +423,30 @@ fn mannequin_follows_other_measurements() {
         ..Measurements::default()
     };
     assert!(make_mannequin(&bad).is_err());
+    let arms_down = Measurements {
+        arm_angle_deg: 90.0,
+        ..Measurements::default()
+    };
+    let e = make_mannequin(&arms_down).unwrap_err();
+    assert!(e.contains("arm_angle_deg"), "{e}");
+}
+
+#[test]
+fn shipped_t_posed_mannequin_asset_has_horizontal_arms() {
+    // `tryon make-mannequin --arm-angle 0 --out assets/mannequin-tpose.glb`
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/mannequin-tpose.glb");
+    let l = load_mesh(&p, Units::M).unwrap();
+    assert!(std::fs::metadata(&p).unwrap().len() < 2_000_000);
+    let m = Measurements {
+        arm_angle_deg: 0.0,
+        ..Measurements::default()
+    };
+    check_mannequin(&l.mesh, &m);
+    // wider than the A-pose: the arms reach out sideways
+    let a = load_mesh(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/mannequin.glb"),
+        Units::M,
+    )
+    .unwrap();
+    assert!(l.mesh.aabb().max.x > a.mesh.aabb().max.x + 0.1);
 }

@@ -39,6 +39,9 @@ struct Outcome {
     body_max_y: f32,
     start_max_y: f32,
     outward: f64,
+    /// The draped cloth's particles and the body's vertices, metres.
+    positions: Vec<glam::Vec3>,
+    body_positions: Vec<glam::Vec3>,
 }
 
 fn drape(avatar: &Path, pattern: &Path, spacing: f32, frames: u32) -> Outcome {
@@ -77,6 +80,8 @@ fn drape(avatar: &Path, pattern: &Path, spacing: f32, frames: u32) -> Outcome {
             &sim.cloth.triangles,
             &exact,
         ),
+        positions: sim.cloth.pos.clone(),
+        body_positions: scene.body.positions.clone(),
     };
     println!(
         "{}: {} particles, {frames} frames in {:.1} s: gap {:.1} mm ({} pairs unwelded), penetrating {}, garment y {:.3}..{:.3} (started at top {:.3}; body {:.3}..{:.3}), right side out {:.0} %",
@@ -154,6 +159,83 @@ fn prewrap_starts_seams_closer_than_the_flat_layout() {
             mw < 0.5 * mf,
             "{name}: wrap does not bring seams together ({mw} vs {mf} mm)"
         );
+    }
+}
+
+/// Checks that the sleeves of a garment draped on the T-posed mannequin wrap its arms: the
+/// fabric beyond the shoulders (|x| > 0.24 m) lies all around the arm (every 45-degree sector
+/// about it holds fabric), centred on it within 4 cm (a loose sleeve sags under a horizontal arm) and within 9 cm of it on average. The arm
+/// is measured on the body, slice by slice: each sleeve particle is compared with the centroid
+/// of the body vertices within 1 cm of its x (beyond |x| = 0.22 m, where the T-pose has only
+/// arm).
+fn assert_sleeves_wrap_the_arms(o: &Outcome, what: &str) {
+    for side in [-1.0f32, 1.0] {
+        let mut d = Vec::new();
+        for p in o.positions.iter().filter(|p| side * p.x > 0.24) {
+            let slice: Vec<glam::Vec3> = o
+                .body_positions
+                .iter()
+                .copied()
+                .filter(|b| side * b.x > 0.22 && (b.x - p.x).abs() < 0.01)
+                .collect();
+            if slice.len() < 8 {
+                continue; // past the hand
+            }
+            let c = slice.iter().copied().sum::<glam::Vec3>() / slice.len() as f32;
+            d.push(glam::Vec2::new(p.y - c.y, p.z - c.z));
+        }
+        assert!(d.len() > 20, "{what}: no sleeve at side {side}");
+        let mut sectors = [0usize; 8];
+        for v in &d {
+            let a = v.y.atan2(v.x).rem_euclid(std::f32::consts::TAU);
+            sectors[((a / std::f32::consts::FRAC_PI_4) as usize).min(7)] += 1;
+        }
+        let mean = d.iter().copied().sum::<glam::Vec2>() / d.len() as f32;
+        let radius = d.iter().map(|v| v.length()).sum::<f32>() / d.len() as f32;
+        println!(
+            "{what}, side {side}: {} sleeve particles, centre offset {:.1} mm, mean radius {:.1} mm, per 45 degrees {sectors:?}",
+            d.len(),
+            mean.length() * 1e3,
+            radius * 1e3
+        );
+        assert!(
+            sectors.iter().all(|&k| k > 0),
+            "{what}, side {side}: the sleeve does not go round the arm: {sectors:?}"
+        );
+        assert!(
+            mean.length() < 0.04 && radius < 0.09,
+            "{what}, side {side}: the sleeve is not around the arm (centre {:.1} mm off, mean radius {:.1} mm)",
+            mean.length() * 1e3,
+            radius * 1e3
+        );
+    }
+}
+
+/// The bundled T-posed mannequin (`tryon make-mannequin --arm-angle 0`).
+fn t_posed_mannequin() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/mannequin-tpose.glb")
+}
+
+#[test]
+fn our_tshirt_sleeves_wrap_the_arms_of_a_t_posed_mannequin() {
+    let o = drape(&t_posed_mannequin(), &ours("tshirt"), 0.03, 60);
+    assert_worn(&o, "garments/tshirt on the T-pose");
+    assert_sleeves_wrap_the_arms(&o, "garments/tshirt on the T-pose");
+}
+
+#[test]
+fn garmentcode_shirt_and_tshirt_sleeves_wrap_the_arms_of_a_t_posed_mannequin() {
+    let Some(data) = shared_data() else { return };
+    for name in ["shirt", "tshirt"] {
+        let what = format!("garmentcode {name} on the T-pose");
+        let o = drape(
+            &t_posed_mannequin(),
+            &data.join(format!("patterns/garmentcode/{name}.json")),
+            0.03,
+            60,
+        );
+        assert_worn(&o, &what);
+        assert_sleeves_wrap_the_arms(&o, &what);
     }
 }
 

@@ -28,6 +28,10 @@ pub struct MannequinArgs {
     /// Arm length, shoulder to wrist, metres.
     #[arg(long)]
     arm_length: Option<f32>,
+    /// Arm pose: the upper arm's angle below the horizontal, degrees (45: the bundled A-pose;
+    /// 0: a T-pose; 0 to 60).
+    #[arg(long)]
+    arm_angle: Option<f32>,
     /// Output file: .glb or .obj (metres). Required, so that the bundled
     /// assets/mannequin.glb is only replaced on purpose.
     #[arg(long)]
@@ -45,6 +49,7 @@ pub fn run(a: MannequinArgs) -> anyhow::Result<()> {
         shoulder_width_m: a.shoulder_width.unwrap_or(d.shoulder_width_m),
         inseam_m: a.inseam.unwrap_or(d.inseam_m),
         arm_length_m: a.arm_length.unwrap_or(d.arm_length_m),
+        arm_angle_deg: a.arm_angle.unwrap_or(d.arm_angle_deg),
     };
     let out = super::output::Outputs::default().plan("--out", &a.out, &["glb", "obj"])?;
     let spinner = super::progress::spinner(true, "building the mannequin (10-45 s)");

@@ -37,7 +37,14 @@ pub struct Measurements {
     pub inseam_m: f32,
     /// Shoulder joint to wrist, along the arm, metres.
     pub arm_length_m: f32,
+    /// Pose of the arms: the upper arm's angle below the horizontal, degrees. 45 is the
+    /// A-pose of the bundled mannequin, 0 a T-pose ([`ARM_ANGLE_RANGE_DEG`]).
+    pub arm_angle_deg: f32,
 }
+
+/// Supported arm angles below the horizontal, degrees: from a T-pose to a little below the
+/// A-pose (lower, the arms' surfaces would meet the torso's).
+pub const ARM_ANGLE_RANGE_DEG: (f32, f32) = (0.0, 60.0);
 
 impl Default for Measurements {
     /// A neutral, slightly male average adult: 1.72 m, chest 0.96, waist 0.82, hips 0.98.
@@ -50,6 +57,7 @@ impl Default for Measurements {
             shoulder_width_m: 0.40,
             inseam_m: 0.80,
             arm_length_m: 0.56,
+            arm_angle_deg: 45.0,
         }
     }
 }
@@ -80,6 +88,13 @@ impl Measurements {
         )?;
         chk("inseam_m", self.inseam_m, 0.42 * h, 0.50 * h)?;
         chk("arm_length_m", self.arm_length_m, 0.28 * h, 0.38 * h)?;
+        let (lo, hi) = ARM_ANGLE_RANGE_DEG;
+        if !(self.arm_angle_deg.is_finite() && (lo..=hi).contains(&self.arm_angle_deg)) {
+            return Err(format!(
+                "arm_angle_deg = {} degrees is outside the supported range {lo}..{hi} degrees",
+                self.arm_angle_deg
+            ));
+        }
         Ok(())
     }
 }
@@ -482,10 +497,12 @@ impl Body {
                 },
                 k: 0.03 * s,
             });
-            // arm in A-pose: 45 degrees down, slightly forward, elbow slightly bent forward
-            let dir_up = Vec3::new(side * 0.70, -0.70, 0.10).normalize();
+            // arm in A-pose: 45 degrees down, slightly forward, elbow slightly bent forward;
+            // another pose raises (or lowers) the whole arm about the shoulder's forward axis
+            let raise = glam::Quat::from_rotation_z(side * (45.0 - m.arm_angle_deg).to_radians());
+            let dir_up = raise * Vec3::new(side * 0.70, -0.70, 0.10).normalize();
             let elbow = sh + dir_up * (0.54 * m.arm_length_m);
-            let dir_lo = Vec3::new(side * 0.68, -0.70, 0.20).normalize();
+            let dir_lo = raise * Vec3::new(side * 0.68, -0.70, 0.20).normalize();
             let wrist = elbow + dir_lo * (0.46 * m.arm_length_m);
             let r_arm = 0.047 * s * chest_f;
             parts.push(cone(sh, elbow, r_arm, 0.037 * s, 0.03 * s));

@@ -15,6 +15,7 @@ pub mod panel_mesh;
 pub mod pattern;
 pub mod place;
 pub mod sew;
+pub mod sleeve;
 pub mod wrap;
 
 pub use pattern::{read_pattern, Pattern, PatternError};
@@ -48,6 +49,10 @@ pub struct Garment {
     pub panel_names: Vec<String>,
     /// Vertex pairs to sew (zero rest length); one pair per sample along every stitch.
     pub seams: Vec<[u32; 2]>,
+    /// Per panel (as `panel_names`): for a sleeve (labelled `arm`, or tilted like one), the
+    /// unit direction of its length as placed (its pre-wrap axis), which
+    /// [`sleeve::align_sleeves`] turns onto the avatar's arm; `None` for other panels.
+    pub sleeve_axes: Vec<Option<Vec3>>,
     /// Garment name (the pattern's file stem).
     pub name: String,
 }
@@ -130,8 +135,15 @@ pub fn load_garment_on(
     Ok(g)
 }
 
-/// The body-aware steps of [`load_garment_on`] on an already built garment.
+/// The body-aware steps of [`load_garment_on`] on an already built garment: sleeves turned onto
+/// the arms ([`sleeve`]), then [`fit`].
 pub fn finish_on_body(g: &mut Garment, body: &TriMesh) {
+    sleeve::align_sleeves(
+        &mut g.positions,
+        &g.panel_of_vertex,
+        &mut g.sleeve_axes,
+        &body.positions,
+    );
     let exact = crate::mesh::exact::ExactBody::new(body);
     for _ in 0..3 {
         if fit::preclose_seams(&mut g.positions, &g.seams, &exact) == 0 {
@@ -297,6 +309,13 @@ pub fn build_garment_with(
             winding,
         });
     }
+    g.sleeve_axes = placements
+        .iter()
+        .map(|p| {
+            p.arm
+                .then(|| (p.rotation * glam::DVec3::X).as_vec3().normalize_or_zero())
+        })
+        .collect();
     if wrap {
         wrap::wrap_panels(&mut placed_units, &placements);
     }
