@@ -14,8 +14,14 @@
 
 use glam::{Mat3, Quat, Vec3};
 
-/// A sleeve whose axis is within this angle of its arm's is left alone, degrees.
-pub const ALIGNED_DEG: f32 = 12.0;
+/// A sleeve whose axis is within this angle of its arm's is left alone, degrees. Measured with
+/// the default drape (600 frames) of the GarmentCode t-shirt on the MakeHuman female, whose
+/// sleeves are 15 degrees off: turned, the p99 strain went from 0.241 to 0.297 and the
+/// overstretched edges from 27 to 98, so a small misalignment is better left to the drape.
+/// The GarmentCode shirt's sleeves on the MakeHuman bodies are 42-44 degrees off (turned: the
+/// largest strain fell from 10.2 to 3.2 on the male and from 8.0 to 1.3 on the female), a
+/// T-pose's about 45-75.
+pub const ALIGNED_DEG: f32 = 20.0;
 /// Arm vertices start this far (laterally) beyond the sleeve's inner end, metres: the shoulder
 /// and the side of the torso are not the arm.
 const ARM_START_M: f32 = 0.03;
