@@ -475,9 +475,7 @@ impl LayeredMaps {
     ) -> CollisionStats {
         let mut stats = self.collide_front(params, particles.reborrow());
         if let Some(side) = &self.side {
-            let s = side.collide(params, particles);
-            stats.contacts += s.contacts;
-            stats.degenerate += s.degenerate;
+            stats += side.collide(params, particles);
         }
         stats
     }
@@ -530,8 +528,7 @@ impl LayeredMaps {
                 // moved by this slab's response: the later slabs it may touch from here
                 mask[i] = touches(i, prev[i], pos[i]);
             }
-            stats.contacts += s.contacts;
-            stats.degenerate += s.degenerate;
+            stats += s;
         }
         stats
     }

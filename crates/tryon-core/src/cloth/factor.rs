@@ -26,8 +26,9 @@ pub struct Factor {
     col_ptr: Vec<u32>,
     rows: Vec<u32>,
     vals: Vec<f32>,
-    /// Scratch: the permuted right-hand side, one 16-byte lane per row (measured on a 13,924-row
-    /// cloth system: 1.0-1.3 ms a solve against 1.7-1.9 ms with 12-byte `Vec3` rows).
+    /// Scratch: the permuted right-hand side, one 16-byte lane per row (a probe program on a
+    /// 13,924-row cloth system: 1.0-1.4 ms a forward and backward sweep against 1.7-1.9 ms with
+    /// 12-byte `Vec3` rows, means of 200 sweeps in three runs).
     work: Vec<Vec4>,
 }
 

@@ -101,6 +101,22 @@ pub struct CollisionStats {
     pub degenerate: usize,
 }
 
+impl std::ops::Add for CollisionStats {
+    type Output = CollisionStats;
+    fn add(self, o: CollisionStats) -> CollisionStats {
+        CollisionStats {
+            contacts: self.contacts + o.contacts,
+            degenerate: self.degenerate + o.degenerate,
+        }
+    }
+}
+
+impl std::ops::AddAssign for CollisionStats {
+    fn add_assign(&mut self, o: CollisionStats) {
+        *self = *self + o;
+    }
+}
+
 /// Particles per parallel work item: large enough that the per-chunk overhead is small, small
 /// enough that two threads balance on a 20k-particle garment.
 const CHUNK: usize = 1024;
@@ -250,10 +266,6 @@ pub fn collide_particles_with<V: MapView>(
         }
         stats
     };
-    let add = |a: CollisionStats, b: CollisionStats| CollisionStats {
-        contacts: a.contacts + b.contacts,
-        degenerate: a.degenerate + b.degenerate,
-    };
     if n <= CHUNK || rayon::current_num_threads() == 1 {
         return pos
             .chunks_mut(CHUNK)
@@ -261,12 +273,12 @@ pub fn collide_particles_with<V: MapView>(
             .zip(in_contact.chunks_mut(CHUNK))
             .enumerate()
             .map(|(k, ((p, v), c))| chunk(k * CHUNK, p, v, c))
-            .fold(CollisionStats::default(), add);
+            .fold(CollisionStats::default(), std::ops::Add::add);
     }
     pos.par_chunks_mut(CHUNK)
         .zip(vel.par_chunks_mut(CHUNK))
         .zip(in_contact.par_chunks_mut(CHUNK))
         .enumerate()
         .map(|(k, ((p, v), c))| chunk(k * CHUNK, p, v, c))
-        .reduce(CollisionStats::default, add)
+        .reduce(CollisionStats::default, std::ops::Add::add)
 }

@@ -20,7 +20,8 @@ use glam::{Mat3, Quat, Vec3};
 /// overstretched edges from 27 to 98, so a small misalignment is better left to the drape.
 /// The GarmentCode shirt's sleeves on the MakeHuman bodies are 42-44 degrees off (turned: the
 /// largest strain fell from 10.2 to 3.2 on the male and from 8.0 to 1.3 on the female), a
-/// T-pose's about 45-75.
+/// T-pose's 45-52 (the bundled T-posed mannequin with our t-shirt and the GarmentCode shirt
+/// and t-shirt).
 pub const ALIGNED_DEG: f32 = 20.0;
 /// Arm vertices start this far (laterally) beyond the sleeve's inner end, metres: the shoulder
 /// and the side of the torso are not the arm.
@@ -42,6 +43,15 @@ pub struct SleeveTurn {
     pub angle_deg: f32,
     /// True when the sleeve was turned (the angle was over [`ALIGNED_DEG`]).
     pub turned: bool,
+}
+
+/// `v` or `-v`, whichever points away from the body on `side` (the sign of x).
+fn outward(side: f32, v: Vec3) -> Vec3 {
+    if side * v.x < 0.0 {
+        -v
+    } else {
+        v
+    }
 }
 
 /// Centroid and unit principal direction (largest spread) of `pts`; `None` when fewer than two.
@@ -81,13 +91,9 @@ pub fn align_sleeves(
     if sleeve_axes.iter().all(Option::is_none) || body_positions.is_empty() {
         return out;
     }
-    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-    for p in body_positions {
-        lo = lo.min(*p);
-        hi = hi.max(*p);
-    }
-    let centre_x = 0.5 * (lo.x + hi.x);
-    let min_y = lo.y + ARM_MIN_HEIGHT_FRAC * (hi.y - lo.y);
+    let body = crate::mesh::Aabb::from_points(body_positions);
+    let centre_x = body.center().x;
+    let min_y = body.min.y + ARM_MIN_HEIGHT_FRAC * (body.max.y - body.min.y);
     for side in [-1.0f32, 1.0] {
         let axis_of = |i: usize| {
             panel_of_vertex
@@ -104,7 +110,7 @@ pub fn align_sleeves(
         let axis = idx
             .iter()
             .filter_map(|&i| axis_of(i))
-            .map(|a| if side * a.x < 0.0 { -a } else { a })
+            .map(|a| outward(side, a))
             .sum::<Vec3>();
         let Some(axis) = axis.try_normalize() else {
             continue;
@@ -132,12 +138,10 @@ pub fn align_sleeves(
             .copied()
             .filter(|p| p.y > min_y && side * (p.x - centre_x) > reach)
             .collect();
-        let Some((_, mut arm_axis)) = principal_axis(&arm) else {
+        let Some((_, arm_axis)) = principal_axis(&arm) else {
             continue;
         };
-        if side * arm_axis.x < 0.0 {
-            arm_axis = -arm_axis;
-        }
+        let arm_axis = outward(side, arm_axis);
         // the part of the arm the sleeve covers, then its axis again
         let near: Vec<Vec3> = arm
             .iter()
@@ -147,12 +151,10 @@ pub fn align_sleeves(
         if near.len() < MIN_ARM_VERTICES {
             continue;
         }
-        let Some((arm_c, mut arm_axis)) = principal_axis(&near) else {
+        let Some((arm_c, arm_axis)) = principal_axis(&near) else {
             continue;
         };
-        if side * arm_axis.x < 0.0 {
-            arm_axis = -arm_axis;
-        }
+        let arm_axis = outward(side, arm_axis);
         let angle_deg = axis.dot(arm_axis).clamp(-1.0, 1.0).acos().to_degrees();
         let turned = angle_deg > ALIGNED_DEG;
         if turned {

@@ -172,13 +172,12 @@ impl Integrator for Xpbd {
 ///
 /// Factors are kept for the last [`PD_FACTORS_KEPT`] step lengths, so that frames alternating
 /// between placement steps and large steps (and the guard's halvings) do not refactor the
-/// matrix at every switch (measured on the default t-shirt: about 30 ms a refactor, a dozen
-/// switches in the first half second).
+/// matrix at every switch (traced on the default t-shirt: about 30 ms a refactor, eleven
+/// switches in the first half second). The pipeline calls [`Integrator::begin_frame`] before
+/// every frame's steps, which drops the factors of another topology.
 pub struct Pd {
-    /// Most recently used first; all of the cloth's current topology.
+    /// Most recently used first; all of the cloth's topology at the last frame start.
     solvers: Vec<pd::PdSolver>,
-    /// The cloth's topology key, hashed once a frame.
-    topology: Option<pd::TopologyKey>,
     /// The frame's steps are placement steps.
     placing: bool,
     y: Vec<glam::Vec3>,
@@ -193,7 +192,6 @@ impl Pd {
     pub fn new() -> Pd {
         Pd {
             solvers: Vec::new(),
-            topology: None,
             placing: true,
             y: Vec::new(),
             x: Vec::new(),
@@ -217,7 +215,6 @@ impl Integrator for Pd {
         self.placing = t <= 0.0 || pd::placing(cloth, t);
         let topology = pd::topology_key(cloth);
         self.solvers.retain(|s| s.fits_topology(topology));
-        self.topology = Some(topology);
     }
 
     fn schedule(&self, p: &SimParams, _plan: &StepPlan, halvings: u32) -> (u32, f32) {
@@ -227,10 +224,6 @@ impl Integrator for Pd {
 
     fn step(&mut self, s: StepInput<'_>) -> u32 {
         let (c, p, h) = (s.cloth, s.params, s.h_s);
-        if self.topology.is_none() {
-            // stepped without a frame start (a direct caller): hash the topology now
-            self.begin_frame(c, p, s.asleep, s.time_s);
-        }
         let found = self.solvers.iter().position(|v| v.fits_step(p, h));
         let solver = match found {
             Some(k) => self.solvers.remove(k),
