@@ -49,8 +49,13 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
             median_s: wall_s,
             reps: 1,
             note: format!(
-                "self stage {:.1} ms = {share:.1} % of the stages' time; {} passes over {} steps, {} self-contacts",
-                st.self_ms, st.self_passes, sim.totals.steps, st.self_contacts
+                "self stage {:.1} ms = {share:.1} % of the stages' time; {} passes ({} full) over {} steps, {:.0} particles retested a pass, {} self-contacts",
+                st.self_ms,
+                st.self_passes,
+                st.self_full_passes,
+                sim.totals.steps,
+                st.self_tested as f64 / st.self_passes.max(1) as f64,
+                st.self_contacts
             ),
         });
     }

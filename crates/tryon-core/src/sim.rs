@@ -35,6 +35,10 @@ pub struct StageCounters {
     pub self_ms: f64,
     /// Self-collision passes run (each after a step; see `SelfCollision::after_step`).
     pub self_passes: u64,
+    /// Self-collision passes that tested every awake particle (the rest were partial).
+    pub self_full_passes: u64,
+    /// Particles the self-collision passes retested, summed over passes.
+    pub self_tested: u64,
     /// Particle–triangle self-contacts resolved, summed over passes.
     pub self_contacts: u64,
     /// Weld stage, milliseconds.
@@ -56,6 +60,8 @@ impl StageCounters {
         self.collide_particles += o.collide_particles;
         self.self_ms += o.self_ms;
         self.self_passes += o.self_passes;
+        self.self_full_passes += o.self_full_passes;
+        self.self_tested += o.self_tested;
         self.self_contacts += o.self_contacts;
         self.weld_ms += o.weld_ms;
         self.sleep_ms += o.sleep_ms;
@@ -369,9 +375,12 @@ impl Pipeline {
             // self-collision, whenever the motion since the last pass reaches the bound
             if self_on {
                 let sc = &mut self.self_collision;
-                if sc.after_step(p, &st.cloth, &skip, k + 1 == substeps) {
-                    let s = sc.pass(p, &mut st.cloth, &skip);
+                let last = k + 1 == substeps;
+                if sc.after_step(p, &st.cloth, last) {
+                    let s = sc.pass(p, &mut st.cloth, &skip, last);
                     fs.stages.self_passes += 1;
+                    fs.stages.self_full_passes += s.full as u64;
+                    fs.stages.self_tested += s.tested as u64;
                     fs.stages.self_contacts += s.contacts as u64;
                 }
                 fs.stages.self_ms += ms_since(t2);

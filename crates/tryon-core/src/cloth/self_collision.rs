@@ -51,6 +51,9 @@ pub struct SelfPassStats {
     pub tested: usize,
     /// The pass was skipped because the cloth is flat (see [`FLAT_CONE_COS`]).
     pub flat: bool,
+    /// Every awake particle was tested (the frame's last pass, or a fast set too large for a
+    /// partial one; see [`SelfCollision::pass`]).
+    pub full: bool,
 }
 
 /// A uniform grid of triangle boxes, hashed: each triangle is listed, with its (grown) box, in
@@ -102,9 +105,26 @@ impl TriangleGrid {
         grow_m: f32,
         cell_m: f32,
     ) {
+        self.build_some(pos, from, triangles, None, grow_m, cell_m);
+    }
+
+    /// [`TriangleGrid::build`] over the triangles `ids` of `triangles` only (all of them when
+    /// `None`); [`TriangleGrid::bounds`] then takes the position in `ids`.
+    pub fn build_some(
+        &mut self,
+        pos: &[Vec3],
+        from: &[Vec3],
+        triangles: &[[u32; 3]],
+        ids: Option<&[u32]>,
+        grow_m: f32,
+        cell_m: f32,
+    ) {
         let grow = Vec3::splat(grow_m);
+        let tri_of = |k: usize| ids.map_or(k as u32, |ids| ids[k]);
+        let count = ids.map_or(triangles.len(), <[u32]>::len);
         self.boxes.clear();
-        self.boxes.par_extend(triangles.par_iter().map(|tri| {
+        self.boxes.par_extend((0..count).into_par_iter().map(|k| {
+            let tri = triangles[tri_of(k) as usize];
             let [a, bb, c] = tri.map(|i| pos[i as usize]);
             let [a0, b0, c0] = tri.map(|i| from[i as usize]);
             let lo = a.min(bb).min(c).min(a0.min(b0).min(c0)) - grow;
@@ -120,10 +140,20 @@ impl TriangleGrid {
             .sum::<f32>()
             / n;
         let cell_m = cell_m.max(CELL_PER_BOX * mean_box);
-        let b = crate::mesh::Aabb::from_points(pos).union(&crate::mesh::Aabb::from_points(from));
-        self.origin = b.min - Vec3::splat(grow_m + cell_m);
+        if self.boxes.is_empty() {
+            self.start.clear();
+            self.entries.clear();
+            return;
+        }
+        let (bmin, bmax) = self
+            .boxes
+            .iter()
+            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), &(lo, hi)| {
+                (l.min(lo), h.max(hi))
+            });
+        self.origin = bmin - Vec3::splat(cell_m);
         // keep every cell index inside the key's bits, whatever the cloth's extent
-        let extent = (b.max - b.min).max_element() + 2.0 * (grow_m + cell_m);
+        let extent = (bmax - bmin).max_element() + 2.0 * cell_m;
         self.cell_m = cell_m.max(extent / (KEY_MAX as f32 - 2.0)).max(1e-6);
         let (origin, cm) = (self.origin, self.cell_m);
         let cell = move |p: Vec3| cell_at(origin, cm, p);
@@ -173,7 +203,11 @@ impl TriangleGrid {
             let (lo, hi) = self.boxes[t as usize];
             let s = &mut self.start[b as usize];
             *s -= 1;
-            self.entries[*s as usize] = Entry { lo, hi, tri: t };
+            self.entries[*s as usize] = Entry {
+                lo,
+                hi,
+                tri: tri_of(t as usize),
+            };
         }
     }
 
@@ -227,7 +261,9 @@ impl TriangleGrid {
 #[inline]
 fn cell_at(origin: Vec3, cell_m: f32, p: Vec3) -> [i64; 3] {
     let q = (p - origin) / cell_m;
-    [q.x, q.y, q.z].map(|v| (v.floor() as i64).clamp(0, KEY_MAX))
+    // truncation is the floor here: negative values clamp to 0 either way (and it compiles
+    // to a conversion, where `floor` is a libm call on the baseline x86-64 target)
+    [q.x, q.y, q.z].map(|v| (v as i64).clamp(0, KEY_MAX))
 }
 
 /// The bucket of a cell: a multiplicative hash of its three indices, masked.
@@ -326,27 +362,51 @@ pub fn is_flat(pos: &[Vec3], triangles: &[[u32; 3]]) -> bool {
 
 /// Scratch and cached topology of the self-collision stage, kept by the pipeline between passes
 /// (rebuilt when the topology changes). Not part of the checkpointed state: every frame starts
-/// its anchor afresh.
+/// its anchors afresh.
+///
+/// Each particle keeps its own anchor, the position of its last test. Positions are compared in
+/// the frame that moves with the cloth's mean step (`drift_m` is that frame's displacement), so
+/// that anchors taken at different passes describe one configuration, each particle within a
+/// quarter thickness of where it was at its pairs' last test, and a cloth that falls as one
+/// moves nothing. Two grids serve a pass: the whole cloth's, built at the last full pass with
+/// every box grown by [`GRID_MARGIN`] thicknesses more, so that it holds while the particles
+/// stay that close to where they were then; and one over the triangles a partial pass retests.
 #[derive(Debug, Clone, Default)]
 pub struct SelfCollision {
+    /// Every triangle at `built`, grown by the thickness and the margin (valid when
+    /// `built.len()` is the particle count).
     grid: TriangleGrid,
+    /// Each particle at the last full pass, in the mean step's frame, metres.
+    built: Vec<Vec3>,
+    /// The triangles this pass retests, at their anchors and now, grown by the thickness.
+    retest: TriangleGrid,
     classes: Vec<u32>,
     topology: (usize, usize, usize),
     cell_m: f32,
-    /// Positions at the last pass (or the frame start), metres.
+    /// Each particle's last tested position in the mean step's frame, metres.
     anchor: Vec<Vec3>,
-    /// Summed relative motion since the anchor (see [`PASS_MOTION`]), metres.
-    moved_m: f32,
-    /// Scratch: each particle's distance from its anchor, metres.
+    /// Displacement of the mean step's frame, summed over steps since the topology was set,
+    /// metres.
+    drift_m: Vec3,
+    /// Each particle's distance from its anchor in the mean step's frame (as of the last
+    /// [`SelfCollision::after_step`]), metres.
     motion: Vec<f32>,
+    /// Scratch: each particle now, in the mean step's frame, metres.
+    cur: Vec<Vec3>,
+    /// Scratch: the particles a partial pass retests against every triangle.
+    fast: Vec<bool>,
+    /// Scratch: the triangles a partial pass retests against every particle.
+    retested: Vec<bool>,
 }
 
+/// The whole cloth's grid of a partial pass is built at the last full pass with boxes grown by
+/// this many thicknesses more than the contact distance; a triangle with a corner (or its
+/// anchor) that has since left that margin is retested in the pass's own grid instead.
+pub const GRID_MARGIN: f32 = 1.0;
+
 impl SelfCollision {
-    /// Starts a frame: the anchor is the cloth as it is now.
+    /// Starts a frame: every anchor is the cloth as it is now.
     pub fn begin_frame(&mut self, cloth: &Cloth) {
-        self.anchor.clear();
-        self.anchor.extend_from_slice(&cloth.pos);
-        self.moved_m = 0.0;
         let topo = (cloth.pos.len(), cloth.triangles.len(), cloth.seams.len());
         if topo != self.topology {
             self.topology = topo;
@@ -356,123 +416,139 @@ impl SelfCollision {
                 .iter()
                 .fold((0.0f32, 0usize), |(s, k), sp| (s + sp.rest_m, k + 1));
             self.cell_m = if k > 0 { sum / k as f32 } else { 0.01 };
+            self.drift_m = Vec3::ZERO;
+            self.built.clear();
         }
+        let drift = self.drift_m;
+        self.anchor.clear();
+        self.anchor.extend(cloth.pos.iter().map(|x| *x - drift));
+        self.motion.clear();
+        self.motion.resize(cloth.pos.len(), 0.0);
     }
 
-    /// After an integration step: books the step's relative motion of the particles not in
-    /// `skip` and says whether a pass is due ([`PASS_MOTION`] thicknesses of it are reached, or
-    /// `last` step of the frame).
-    pub fn after_step(&mut self, p: &SimParams, cloth: &Cloth, skip: &[bool], last: bool) -> bool {
-        if p.self_thickness_m <= 0.0 || self.anchor.len() != cloth.pos.len() {
+    /// After an integration step: moves the mean step's frame on by the step's mean over all
+    /// particles (still ones count, so a cloth mostly asleep keeps a still frame), measures each
+    /// particle's distance from its anchor in that frame, and says whether a pass is due: some
+    /// particle is [`PASS_MOTION`] / 2 thicknesses from its anchor (so two particles approached
+    /// by at most [`PASS_MOTION`] thicknesses since their last test), or it is the `last` step
+    /// of the frame.
+    pub fn after_step(&mut self, p: &SimParams, cloth: &Cloth, last: bool) -> bool {
+        let n = cloth.pos.len();
+        if p.self_thickness_m <= 0.0 || self.anchor.len() != n || n == 0 {
             return false;
         }
-        // two particles approach each other by at most twice the largest departure of a
-        // particle's step from the mean step (a cloth falling as one does not approach itself)
-        let steps = || {
-            cloth
-                .pos
-                .iter()
-                .zip(&cloth.prev)
-                .zip(skip)
-                .filter(|(_, &s)| !s)
-                .map(|((a, b), _)| *a - *b)
-        };
-        let (sum, n) = steps().fold((Vec3::ZERO, 0usize), |(s, n), d| (s + d, n + 1));
-        let mean = sum / n.max(1) as f32;
-        let d2 = steps()
-            .map(|d| d.distance_squared(mean))
-            .fold(0.0f32, f32::max);
-        self.moved_m += 2.0 * d2.sqrt();
-        last || self.moved_m >= PASS_MOTION * p.self_thickness_m
-    }
-
-    /// One pass: resolves every contact of an awake particle (not in `skip`) with a
-    /// non-adjacent triangle closer than `self_thickness_m`, then moves the anchor here.
-    pub fn pass(&mut self, p: &SimParams, cloth: &mut Cloth, skip: &[bool]) -> SelfPassStats {
-        let th = p.self_thickness_m;
-        let mut stats = SelfPassStats::default();
-        let awake: Vec<u32> = (0..cloth.pos.len() as u32)
-            .filter(|&i| !skip[i as usize])
-            .collect();
-        if th <= 0.0 || awake.is_empty() || self.anchor.len() != cloth.pos.len() {
-            return stats;
-        }
-        if is_flat(&cloth.pos, &cloth.triangles) {
-            stats.flat = true;
-            self.reset_anchor(cloth);
-            return stats;
-        }
-        stats.tested = awake.len();
-        // each particle's motion since the anchor: a pair is a candidate when the particle's
-        // swept box meets the triangle's swept box grown by the thickness, and may have crossed
-        // when it is behind the face by less than their motions together
+        let sum: Vec3 = cloth
+            .pos
+            .iter()
+            .zip(&cloth.prev)
+            .map(|(a, b)| *a - *b)
+            .sum();
+        self.drift_m += sum / n as f32;
+        let drift = self.drift_m;
         self.motion.clear();
         self.motion.extend(
             cloth
                 .pos
                 .iter()
                 .zip(&self.anchor)
-                .map(|(a, b)| a.distance(*b)),
+                .map(|(x, a)| (*x - drift).distance(*a)),
         );
-        self.grid.build(
-            &cloth.pos,
-            &self.anchor,
-            &cloth.triangles,
+        let most = self.motion.iter().copied().fold(0.0f32, f32::max);
+        last || 2.0 * most >= PASS_MOTION * p.self_thickness_m
+    }
+
+    /// One pass: resolves the contacts of awake particles (not in `skip`) with non-adjacent
+    /// triangles closer than `self_thickness_m`, then moves the anchors of the particles tested
+    /// here to where they are.
+    ///
+    /// The `last` step's pass is full. Any other is partial: the particles a quarter thickness
+    /// or more from their anchors (the fast ones) are retested against every triangle, and every
+    /// particle against the triangles that have a fast corner; a slow particle and a slow
+    /// triangle have approached by less than half a thickness since the pair's last test, so
+    /// they cannot have crossed. A partial pass whose fast and out-of-margin particles are an
+    /// eighth of the cloth or more runs full.
+    pub fn pass(
+        &mut self,
+        p: &SimParams,
+        cloth: &mut Cloth,
+        skip: &[bool],
+        last: bool,
+    ) -> SelfPassStats {
+        let th = p.self_thickness_m;
+        let mut stats = SelfPassStats::default();
+        let n = cloth.pos.len();
+        if th <= 0.0 || self.anchor.len() != n || skip.iter().all(|&s| s) {
+            return stats;
+        }
+        if is_flat(&cloth.pos, &cloth.triangles) {
+            stats.flat = true;
+            self.reset_anchors(cloth, None);
+            return stats;
+        }
+        let drift = self.drift_m;
+        self.cur.clear();
+        self.cur.extend(cloth.pos.iter().map(|x| *x - drift));
+        // fast: a quarter thickness from the anchor; out of margin: now or at the anchor
+        // farther than the whole-cloth grid's margin from where it was built
+        let quarter = 0.25 * PASS_MOTION * th;
+        let margin = GRID_MARGIN * th;
+        let valid = self.built.len() == n;
+        let out = |i: usize| {
+            !valid
+                || (self.cur[i] - self.built[i]).abs().max_element() > margin
+                || (self.anchor[i] - self.built[i]).abs().max_element() > margin
+        };
+        self.fast.clear();
+        self.fast.extend(self.motion.iter().map(|&m| m >= quarter));
+        let stale: Vec<bool> = (0..n).map(|i| self.fast[i] || out(i)).collect();
+        let full = last || !valid || 8 * stale.iter().filter(|&&s| s).count() >= n;
+        stats.full = full;
+        let cell = self.cell_m.max(2.0 * th);
+        let tris = &cloth.triangles;
+        // the retested triangles: all in a full pass, else those with a fast or
+        // out-of-margin corner
+        self.retested.clear();
+        self.retested.extend(
+            tris.iter()
+                .map(|t| full || t.iter().any(|&v| stale[v as usize])),
+        );
+        let ids: Vec<u32> = (0..tris.len() as u32)
+            .filter(|&t| self.retested[t as usize])
+            .collect();
+        self.retest
+            .build_some(&self.cur, &self.anchor, tris, Some(&ids), th, cell);
+        let near = Near {
             th,
-            self.cell_m.max(2.0 * th),
-        );
-        let (grid, classes, anchor) = (&self.grid, &self.classes, &self.anchor);
-        let (pos, tris, motion) = (&cloth.pos, &cloth.triangles, &self.motion);
+            classes: &self.classes,
+            pos: &cloth.pos,
+            cur: &self.cur,
+            anchor: &self.anchor,
+            tris,
+            motion: &self.motion,
+        };
+        let (grid, retest, retested, fast) = (&self.grid, &self.retest, &self.retested, &self.fast);
+        let awake: Vec<u32> = (0..n as u32).filter(|&i| !skip[i as usize]).collect();
+        stats.tested = if full {
+            awake.len()
+        } else {
+            awake.iter().filter(|&&i| fast[i as usize]).count()
+        };
+        // every awake particle against the retested triangles; a fast one also against the
+        // others, in the whole cloth's grid
         let contacts: Vec<Contact> = awake
             .par_iter()
             .flat_map_iter(|&i| {
-                let x = pos[i as usize];
-                let x0 = anchor[i as usize];
-                let ci = classes[i as usize];
                 let mut found = Vec::new();
-                grid.for_each_overlap(x.min(x0), x.max(x0), |t| {
-                    let tri = tris[t as usize];
-                    if tri.iter().any(|&v| classes[v as usize] == ci) {
-                        return;
-                    }
-                    let [a, b, c] = tri.map(|v| pos[v as usize]);
-                    let n = (b - a).cross(c - a).normalize_or_zero();
-                    if n == Vec3::ZERO {
-                        return;
-                    }
-                    let w = closest_barycentric(x, a, b, c);
-                    let q = w[0] * a + w[1] * b + w[2] * c;
-                    let dist = x.distance(q);
-                    let normal = if w.iter().all(|&v| v > 0.0) {
-                        // over the face: the side the particle was on at the anchor, so one
-                        // that crossed the face since then is pushed back
-                        let [a0, b0, c0] = tri.map(|v| anchor[v as usize]);
-                        let q0 = w[0] * a0 + w[1] * b0 + w[2] * c0;
-                        let s0 = (x0 - q0).dot((b0 - a0).cross(c0 - a0));
-                        if s0 < 0.0 {
-                            -n
-                        } else {
-                            n
+                let (x, x0) = (near.cur[i as usize], near.anchor[i as usize]);
+                let (lo, hi) = (x.min(x0), x.max(x0));
+                retest.for_each_overlap(lo, hi, |t| found.extend(near.contact(i, t)));
+                if !full && fast[i as usize] {
+                    grid.for_each_overlap(lo, hi, |t| {
+                        if !retested[t as usize] {
+                            found.extend(near.contact(i, t));
                         }
-                    } else if dist > 0.0 {
-                        // beside an edge or a corner: away from the closest point
-                        (x - q) / dist
-                    } else {
-                        return;
-                    };
-                    let gap = (x - q).dot(normal);
-                    let reach = th
-                        + motion[i as usize]
-                        + tri.iter().map(|&v| motion[v as usize]).fold(0.0, f32::max);
-                    if gap < th && (dist < th || -gap < reach) {
-                        found.push(Contact {
-                            particle: i,
-                            tri,
-                            bary: w,
-                            normal,
-                        });
-                    }
-                });
+                    });
+                }
                 found
             })
             .collect();
@@ -481,13 +557,98 @@ impl SelfCollision {
                 stats.contacts += 1;
             }
         }
-        self.reset_anchor(cloth);
+        if full {
+            self.reset_anchors(cloth, None);
+            // the whole cloth's grid for the partial passes to come, here
+            self.built.clone_from(&self.anchor);
+            self.grid.build(
+                &self.built,
+                &self.built,
+                &cloth.triangles,
+                th + margin,
+                cell,
+            );
+        } else {
+            let fast = std::mem::take(&mut self.fast);
+            self.reset_anchors(cloth, Some(&fast));
+            self.fast = fast;
+        }
         stats
     }
 
-    fn reset_anchor(&mut self, cloth: &Cloth) {
-        self.anchor.copy_from_slice(&cloth.pos);
-        self.moved_m = 0.0;
+    /// Moves the anchors of the particles in `only` (all when `None`) to where they are now.
+    fn reset_anchors(&mut self, cloth: &Cloth, only: Option<&[bool]>) {
+        let drift = self.drift_m;
+        for (i, x) in cloth.pos.iter().enumerate() {
+            if only.is_none_or(|f| f[i]) {
+                self.anchor[i] = *x - drift;
+                self.motion[i] = 0.0;
+            }
+        }
+    }
+}
+
+/// What the candidate test of one pass reads.
+struct Near<'a> {
+    th: f32,
+    classes: &'a [u32],
+    pos: &'a [Vec3],
+    /// Each particle now and at its anchor, in the mean step's frame, metres.
+    cur: &'a [Vec3],
+    anchor: &'a [Vec3],
+    tris: &'a [[u32; 3]],
+    motion: &'a [f32],
+}
+
+impl Near<'_> {
+    /// The contact of particle `i` with triangle `t`, when `t` is not adjacent to it and `i`
+    /// is within the thickness of it, or behind it by less than their motions since their
+    /// anchors (it may have crossed): the normal points to the side `i` was on at the anchors.
+    fn contact(&self, i: u32, t: u32) -> Option<Contact> {
+        let ci = self.classes[i as usize];
+        let tri = self.tris[t as usize];
+        if tri.iter().any(|&v| self.classes[v as usize] == ci) {
+            return None;
+        }
+        let x = self.pos[i as usize];
+        let [a, b, c] = tri.map(|v| self.pos[v as usize]);
+        let n = (b - a).cross(c - a).normalize_or_zero();
+        if n == Vec3::ZERO {
+            return None;
+        }
+        let w = closest_barycentric(x, a, b, c);
+        let q = w[0] * a + w[1] * b + w[2] * c;
+        let dist = x.distance(q);
+        let normal = if w.iter().all(|&v| v > 0.0) {
+            // over the face: the side the particle was on at the anchors, so one that crossed
+            // the face since then is pushed back (the frame's offset cancels in the side)
+            let x0 = self.anchor[i as usize];
+            let [a0, b0, c0] = tri.map(|v| self.anchor[v as usize]);
+            let q0 = w[0] * a0 + w[1] * b0 + w[2] * c0;
+            if (x0 - q0).dot((b0 - a0).cross(c0 - a0)) < 0.0 {
+                -n
+            } else {
+                n
+            }
+        } else if dist > 0.0 {
+            // beside an edge or a corner: away from the closest point
+            (x - q) / dist
+        } else {
+            return None;
+        };
+        let gap = (x - q).dot(normal);
+        let reach = self.th
+            + self.motion[i as usize]
+            + tri
+                .iter()
+                .map(|&v| self.motion[v as usize])
+                .fold(0.0, f32::max);
+        (gap < self.th && (dist < self.th || -gap < reach)).then_some(Contact {
+            particle: i,
+            tri,
+            bary: w,
+            normal,
+        })
     }
 }
 
@@ -706,14 +867,14 @@ mod tests {
         sc.begin_frame(&cloth);
         // the two parallel layers are flat: no work
         let skip = vec![false; cloth.len()];
-        assert!(sc.pass(&p, &mut cloth, &skip).flat);
+        assert!(sc.pass(&p, &mut cloth, &skip, true).flat);
         // tilt the first triangle's normal away so the cone is wide
         cloth.triangles[0] = [0, 2, 1];
         sc.begin_frame(&cloth);
         let momentum =
             |c: &Cloth| -> Vec3 { c.vel.iter().zip(&c.mass).map(|(v, m)| *v * *m).sum() };
         let m0 = momentum(&cloth);
-        let s = sc.pass(&p, &mut cloth, &skip);
+        let s = sc.pass(&p, &mut cloth, &skip, true);
         assert!(s.contacts >= 1, "{s:?}");
         // particle 3 sits over triangle 0 at (0.2, 0.2): now the thickness above it
         let under = 0.6 * cloth.pos[0].z + 0.2 * cloth.pos[1].z + 0.2 * cloth.pos[2].z;
@@ -722,6 +883,70 @@ mod tests {
         // the filter only exchanges momentum
         assert!((momentum(&cloth) - m0).length() < 1e-6);
         assert!(cloth.vel[3].z - cloth.vel[0].z >= -1e-6);
+    }
+
+    /// A triangle slides far from where the whole-cloth grid saw it (its anchors moving with
+    /// it, pass after pass), stops, and a particle then drops through it in one step: the
+    /// partial pass still finds the pair (the triangle is out of the grid's margin, so it is
+    /// retested) and puts the particle back on its side.
+    #[test]
+    fn a_triangle_that_left_the_grid_margin_is_still_found() {
+        let mm = 0.001;
+        // T at the origin, P (the dropping particle's triangle, upside down so the cloth is
+        // not flat) 10 mm up, and 20 padding triangles a metre away
+        let mut pos = vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(20.0 * mm, 0.0, 0.0),
+            Vec3::new(0.0, 20.0 * mm, 0.0),
+            Vec3::new(89.0 * mm, 5.0 * mm, 10.0 * mm),
+            Vec3::new(89.0 * mm, 25.0 * mm, 10.0 * mm),
+            Vec3::new(109.0 * mm, 5.0 * mm, 10.0 * mm),
+        ];
+        let mut tris = vec![[0, 1, 2], [3, 4, 5]];
+        for k in 0..20u32 {
+            let o = Vec3::new(1.0, 0.05 * k as f32, 0.0);
+            pos.extend([o, o + Vec3::X * 0.02, o + Vec3::Y * 0.02]);
+            tris.push([6 + 3 * k, 7 + 3 * k, 8 + 3 * k]);
+        }
+        let mut cloth = Cloth::from_mesh(pos, tris, 0.1);
+        let p = SimParams {
+            self_thickness_m: 0.004,
+            ..SimParams::default()
+        };
+        let skip = vec![false; cloth.len()];
+        let mut sc = SelfCollision::default();
+        sc.begin_frame(&cloth);
+        assert!(sc.pass(&p, &mut cloth, &skip, true).full);
+        // T slides 84 mm along x, 6 mm a step, the padding with the mean step (3 mm), so that
+        // only T and P are fast; every step's pass is partial and moves T's anchors
+        let step = |cloth: &mut Cloth, moves: &dyn Fn(usize) -> Vec3| {
+            cloth.prev.clone_from(&cloth.pos);
+            for i in 0..cloth.len() {
+                cloth.pos[i] += moves(i);
+            }
+        };
+        for _ in 0..14 {
+            step(&mut cloth, &|i| match i {
+                0..=2 => Vec3::X * 6.0 * mm,
+                3..=5 => Vec3::ZERO,
+                _ => Vec3::X * 3.0 * mm,
+            });
+            assert!(sc.after_step(&p, &cloth, false));
+            let s = sc.pass(&p, &mut cloth, &skip, false);
+            assert!(!s.full && s.tested < cloth.len(), "{s:?}");
+        }
+        // T (now at x 84-104 mm) stops; particle 3 drops from 10 mm over it to 3 mm under it
+        step(&mut cloth, &|i| {
+            if i == 3 {
+                Vec3::Z * -13.0 * mm
+            } else {
+                Vec3::ZERO
+            }
+        });
+        assert!(sc.after_step(&p, &cloth, false));
+        let s = sc.pass(&p, &mut cloth, &skip, false);
+        assert!(!s.full && s.contacts >= 1, "{s:?}");
+        assert!(cloth.pos[3].z > cloth.pos[0].z, "{:?}", &cloth.pos[..6]);
     }
 
     #[test]
@@ -737,8 +962,8 @@ mod tests {
         // particle 3 tunnels 3 mm below triangle 0 in one step
         cloth.pos[3].z = -0.003;
         let skip = vec![false; cloth.len()];
-        assert!(sc.after_step(&p, &cloth, &skip, true));
-        sc.pass(&p, &mut cloth, &skip);
+        assert!(sc.after_step(&p, &cloth, true));
+        sc.pass(&p, &mut cloth, &skip, true);
         assert!(cloth.pos[3].z > cloth.pos[0].z, "{:?}", cloth.pos);
     }
 }
