@@ -170,8 +170,8 @@ pub fn run(a: DrapeArgs) -> anyhow::Result<()> {
         }
         if a.progress > 0 && (f + 1) % a.progress == 0 {
             eprintln!(
-                "frame {:>5}  contacts {:>6}  substeps {:>4}  iterations {:>4}  collision {:.2} ms  cloth {:.2} ms  KE {:.3e} J  max speed {:.2} m/s  seam gap {:.1} mm  max strain {:.3}",
-                f + 1, last.particles_in_contact, last.substeps, last.stages.iterations, last.collision_ms, last.cloth_ms, sim.cloth.kinetic_energy(), sim.cloth.max_speed(), sim.cloth.max_seam_gap_m() * 1e3, report::strain(&sim.cloth).max
+                "frame {:>5}  contacts {:>6}  substeps {:>4}  iterations {:>4}  collision {:.2} ms  cloth {:.2} ms  self {:.1} ms / {} contacts  KE {:.3e} J  max speed {:.2} m/s  seam gap {:.1} mm  max strain {:.3}",
+                f + 1, last.particles_in_contact, last.substeps, last.stages.iterations, last.collision_ms, last.cloth_ms, last.stages.self_ms, last.stages.self_contacts, sim.cloth.kinetic_energy(), sim.cloth.max_speed(), sim.cloth.max_seam_gap_m() * 1e3, report::strain(&sim.cloth).max
             );
         }
         let still = rest_tracker.update(&sim.cloth.pos, params.frame_dt_s);

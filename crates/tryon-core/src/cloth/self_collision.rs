@@ -3,40 +3,45 @@
 //! exact count of intersecting triangle pairs the drape report quotes. One hashed uniform grid of
 //! triangle boxes ([`TriangleGrid`]) serves both.
 //!
-//! A pass runs on the motion since the previous pass (the anchor positions): the grid holds each
-//! triangle's swept box (its corners at the anchor and now) grown by the thickness; a particle's
-//! candidates are the triangles whose box meets its own swept box, found in parallel (in particle
-//! order, so the result does not depend on the thread count) and resolved one after the other,
-//! Gauss–Seidel: a symmetric, mass-weighted position correction along the contact normal, then a
-//! velocity filter that stops the approaching normal motion and applies Coulomb friction
-//! (`friction`) to the tangential one. The side a particle must stay on is the side it was on at
-//! the anchor, so a particle that crossed a triangle since then is pushed back, not through; a
-//! particle behind a face by more than the pair's motions since the anchor (plus the thickness)
-//! did not cross it and is left alone.
+//! A pass runs on each particle's motion since its anchor (the position of its last test,
+//! kept in the frame of the cloth's mean step so that a cloth falling as one moves nothing): a
+//! grid holds each triangle's swept box (its corners at their anchors and now) grown by the
+//! thickness; a particle's candidates are the triangles whose box meets its own swept box, found
+//! in parallel (in particle order, so the result does not depend on the thread count) and
+//! resolved one after the other, Gauss–Seidel: a symmetric, mass-weighted position correction
+//! along the contact normal, then a velocity filter that stops the approaching normal motion and
+//! applies Coulomb friction (`friction`) to the tangential one. The side a particle must stay on
+//! is the side it was on at the anchors, so a particle that crossed a triangle since then is
+//! pushed back, not through; a particle behind a face by more than the pair's motions since the
+//! anchors (plus the thickness) did not cross it and is left alone.
 //!
-//! Tunnelling: the pipeline runs a pass whenever the cloth's summed relative motion since the
-//! last pass (a bound on how far two particles approached each other) reaches [`PASS_MOTION`]
-//! thicknesses, and at the end of every frame; the swept boxes cover all the motion since the
-//! anchor, so every pair that could have met is a candidate. What is skipped: pinned and sleeping
-//! particles are not tested (they still hold their triangles in place: infinite mass), and a cloth
-//! whose triangle normals all lie within [`FLAT_CONE_COS`] of their mean is a height field over
-//! one plane that cannot fold onto itself, so the pass does no work until it folds. Panels
-//! whose boxes cannot meet never share a grid cell. Topological neighbours are excluded: a
-//! particle never collides with a triangle it is a corner of, nor with one whose corner is its
-//! seam partner (welded pairs are one particle). Edge–edge proximity is not tested.
+//! Tunnelling: the pipeline runs a pass whenever some particle has moved [`PASS_MOTION`] / 2
+//! thicknesses from its anchor (so no pair approached by more than [`PASS_MOTION`] thicknesses
+//! since it was last tested), and a full pass at the end of every frame. The passes between are
+//! partial ([`SelfCollision::pass`]): only the particles that moved a quarter thickness, against
+//! every triangle, and every particle against the triangles with such a corner; the pairs of
+//! slow particles and slow triangles left out approached by less than half a thickness since
+//! their last test. A partial pass reads the whole cloth's grid of the last full pass, whose
+//! boxes are grown by a margin ([`GRID_MARGIN`]); a triangle that has moved out of it is
+//! retested. What is skipped: pinned and sleeping particles are not tested (they still hold
+//! their triangles in place: infinite mass), and a cloth whose triangle normals all lie within
+//! [`FLAT_CONE_COS`] of their mean is a height field over one plane that cannot fold onto
+//! itself, so the pass does no work until it folds. Panels whose boxes cannot meet never share a
+//! grid cell. Topological neighbours are excluded: a particle never collides with a triangle it
+//! is a corner of, nor with one whose corner is its seam partner (welded pairs are one
+//! particle). Edge–edge proximity is not tested.
 
 use super::Cloth;
 use crate::params::SimParams;
 use glam::Vec3;
 use rayon::prelude::*;
 
-/// A pass is due once the summed relative motion since the last one (per step, twice the
-/// largest departure of a particle's step from the mean step: a bound on how far any two
-/// particles approached each other) reaches this many thicknesses, so no pair can pass through
-/// the thickness layer between passes. Looser bounds let the fold test's sheet
-/// (`tests/self_collision.rs`) pass through itself: 17 intersecting pairs at 2 relative
-/// thicknesses; 4 and 7 with 2 and 4 thicknesses of the largest (absolute) step, which the
-/// default t-shirt's quick `tryon perf --only self` ran with 157 and 106 passes against 476 here.
+/// A pass is due once some particle is half this many thicknesses from its anchor (in the
+/// frame of the cloth's mean step): two particles then approached each other by at most this
+/// many thicknesses since they were last tested, so no pair can pass through the thickness
+/// layer between passes. Looser bounds let the fold test's sheet (`tests/self_collision.rs`)
+/// pass through itself (measured on the earlier whole-cloth passes: 17 intersecting pairs at 2
+/// relative thicknesses; 4 and 7 with 2 and 4 thicknesses of the largest absolute step).
 pub const PASS_MOTION: f32 = 1.0;
 
 /// Cosine of the normal-cone half angle under which a cloth counts as flat (60°).

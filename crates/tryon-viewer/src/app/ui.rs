@@ -1509,6 +1509,26 @@ fn stats(ui: &mut egui::Ui, model: &Model, st: &UiState) {
                 let l0 = model.lanes().first();
                 ui.label(l0.map(|l| format!("{} × {} steps", l.integrator.name(), l.last_frame.substeps)).unwrap_or_else(|| "–".into()));
                 ui.end_row();
+                header(
+                    ui,
+                    "self-collision",
+                    "the cloth self-collision stage in the last simulated frame: wall time, \
+                     passes (each after a step that moved some particle half the self thickness) \
+                     and particle–triangle self-contacts resolved; off while the self thickness \
+                     is 0",
+                );
+                ui.label(match l0 {
+                    Some(l) if model.settings.params.self_thickness_m > 0.0 => {
+                        let st = &l.last_frame.stages;
+                        format!(
+                            "{:.1} ms · {} passes · {} contacts",
+                            st.self_ms, st.self_passes, st.self_contacts
+                        )
+                    }
+                    Some(_) => "off".into(),
+                    None => "–".into(),
+                });
+                ui.end_row();
             });
             ui.separator();
             egui::Grid::new("lane grid")
