@@ -39,24 +39,33 @@ struct Outcome {
     body_max_y: f32,
     start_max_y: f32,
     outward: f64,
+    /// Pairs of the cloth's own triangles that cross at the end (the report's exact test).
+    self_intersections: usize,
     /// The draped cloth's particles and the body's vertices, metres.
     positions: Vec<glam::Vec3>,
     body_positions: Vec<glam::Vec3>,
 }
 
 fn drape(avatar: &Path, pattern: &Path, spacing: f32, frames: u32) -> Outcome {
-    let t = Instant::now();
     let params = SimParams {
         particle_spacing_m: spacing,
         map_size: 512,
         ..SimParams::default()
     };
+    drape_with(avatar, pattern, &params, frames)
+}
+
+fn drape_with(avatar: &Path, pattern: &Path, params: &SimParams, frames: u32) -> Outcome {
+    let t = Instant::now();
+    let params = params.clone();
     let spec = GarmentSpec::Pattern(pattern.to_path_buf());
     let scene = Scene::load(avatar, "m", &spec, &params).unwrap_or_else(|e| panic!("{e}"));
-    let maps = tryon::bake::bake_cpu(&scene.body, params.epsilon_m, params.map_size)
+    // the product's collider: the layered maps and the side view (`tryon drape`, the viewer)
+    let layers = tryon::bake::bake_for_collision(&scene.body, params.epsilon_m, params.map_size)
         .unwrap_or_else(|e| panic!("{e}"));
     let start_max_y = scene.cloth.aabb().max.y;
-    let mut sim = Simulation::new(scene.cloth, maps, params.clone());
+    let mut sim = Simulation::new(scene.cloth, layers.slabs[0].clone(), params.clone());
+    sim.set_layers(Some(std::sync::Arc::new(layers)));
     sim.weld = scene.weld;
     for _ in 0..frames {
         sim.step_frame();
@@ -80,6 +89,7 @@ fn drape(avatar: &Path, pattern: &Path, spacing: f32, frames: u32) -> Outcome {
             &sim.cloth.triangles,
             &exact,
         ),
+        self_intersections: tryon::cloth::self_collision::self_intersections(&sim.cloth),
         positions: sim.cloth.pos.clone(),
         body_positions: scene.body.positions.clone(),
     };
@@ -245,6 +255,37 @@ fn mannequin() -> PathBuf {
 
 fn ours(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("garments/{name}.json"))
+}
+
+/// The two-panel skirt starts without crossings; draped without self-collision its folds pass
+/// through each other, with it (3 mm) at most a tenth as many pairs cross (measured: 80 and 6
+/// at 2 cm spacing), and the skirt is worn as without it: seams closed, nothing inside the body.
+#[test]
+fn garmentcode_skirt_folds_pass_through_themselves_only_without_self_collision() {
+    let Some(data) = shared_data() else { return };
+    let pattern = data.join("patterns/garmentcode/skirt-2panel.json");
+    let run = |self_thickness_m: f32| {
+        let params = SimParams {
+            particle_spacing_m: 0.02,
+            map_size: 512,
+            self_thickness_m,
+            ..SimParams::default()
+        };
+        drape_with(&mannequin(), &pattern, &params, 120)
+    };
+    let (off, on) = (run(0.0), run(0.003));
+    assert_worn(&on, "skirt-2panel, self-collision on");
+    assert!(
+        off.self_intersections >= 20,
+        "off: {} pairs",
+        off.self_intersections
+    );
+    assert!(
+        10 * on.self_intersections <= off.self_intersections,
+        "on: {} pairs, off: {}",
+        on.self_intersections,
+        off.self_intersections
+    );
 }
 
 #[test]

@@ -157,8 +157,9 @@ pub struct SimParams {
     /// with the same friction and restitution. Default: true.
     pub ground: bool,
     /// Cloth self-collision: particles keep this far from the cloth's own triangles, metres;
-    /// 0 turns self-collision off (`cloth::self_collision`). Default: 0 (off: on the default
-    /// t-shirt a 3 mm thickness costs 69 % of the frame, over the 30 % budget; BENCHMARKS.md).
+    /// 0 turns self-collision off (`cloth::self_collision`). Default: 0 (off: at 3 mm it costs
+    /// 25-28 % of the default t-shirt's frame, against the real-time floors the explicit drape
+    /// already misses; BENCHMARKS.md, *Cloth self-collision*).
     pub self_thickness_m: f32,
     /// Projective Dynamics steps per frame; only read when `integrator` is PD. Default: 1.
     pub pd_substeps: u32,
@@ -432,8 +433,9 @@ pub static SPECS: &[ParamSpec] = &[
         (1000.0, "mm"),
         Collision,
         "Cloth self-collision: particles keep this far from the cloth's own triangles (not the \
-         ones they belong to); 0 turns self-collision off (the default, for its cost). 3 mm suits 1 cm \
-         spacing; keep it under about half the spacing."
+         ones they belong to); 0 (the default) turns self-collision off. At 3 mm it costs about a \
+         quarter of the default t-shirt's frame. 3 mm suits 1 cm spacing; keep it under about half \
+         the spacing."
     ),
     spec!(
         stretch_stiffness_n_per_m,

@@ -364,15 +364,9 @@ impl Pipeline {
             }) as u64;
             let t1 = Instant::now();
             on_step(&st.cloth);
-            // collide
-            let t1b = Instant::now();
-            let mut c = body.collide(p, &mut st.cloth, &skip);
-            if let Some(y) = floor {
-                let g = crate::collide::ground::collide_ground(p, &mut st.cloth, &skip, y);
-                c.contacts += g.contacts;
-            }
-            let t2 = Instant::now();
-            // self-collision, whenever the motion since the last pass reaches the bound
+            // self-collision, whenever the motion since the last pass reaches the bound; before
+            // the body's collision, so that the body has the last word on every step (a push
+            // off the cloth cannot leave a particle inside the body)
             if self_on {
                 let sc = &mut self.self_collision;
                 let last = k + 1 == substeps;
@@ -383,8 +377,16 @@ impl Pipeline {
                     fs.stages.self_tested += s.tested as u64;
                     fs.stages.self_contacts += s.contacts as u64;
                 }
-                fs.stages.self_ms += ms_since(t2);
+                fs.stages.self_ms += ms_since(t1);
             }
+            // collide
+            let t1b = Instant::now();
+            let mut c = body.collide(p, &mut st.cloth, &skip);
+            if let Some(y) = floor {
+                let g = crate::collide::ground::collide_ground(p, &mut st.cloth, &skip, y);
+                c.contacts += g.contacts;
+            }
+            let t2 = Instant::now();
             fs.stages.integrate_ms += (t1 - t0).as_secs_f64() * 1e3;
             fs.stages.collide_ms += (t2 - t1b).as_secs_f64() * 1e3;
             fs.stages.collide_particles += awake;
