@@ -383,6 +383,8 @@ pub struct SelfCollision {
     grid: TriangleGrid,
     /// Each particle at the last full pass, in the mean step's frame, metres.
     built: Vec<Vec3>,
+    /// The thickness `grid` was built for, metres (a new thickness needs a new grid).
+    built_th: f32,
     /// The triangles this pass retests, at their anchors and now, grown by the thickness.
     retest: TriangleGrid,
     classes: Vec<u32>,
@@ -497,7 +499,7 @@ impl SelfCollision {
         // farther than the whole-cloth grid's margin from where it was built
         let quarter = 0.25 * PASS_MOTION * th;
         let margin = GRID_MARGIN * th;
-        let valid = self.built.len() == n;
+        let valid = self.built.len() == n && self.built_th == th;
         let out = |i: usize| {
             !valid
                 || (self.cur[i] - self.built[i]).abs().max_element() > margin
@@ -566,6 +568,7 @@ impl SelfCollision {
             self.reset_anchors(cloth, None);
             // the whole cloth's grid for the partial passes to come, here
             self.built.clone_from(&self.anchor);
+            self.built_th = th;
             self.grid.build(
                 &self.built,
                 &self.built,
