@@ -52,12 +52,11 @@ fn drape(avatar: &Path, pattern: &Path, spacing: f32, frames: u32) -> Outcome {
         map_size: 512,
         ..SimParams::default()
     };
-    drape_with(avatar, pattern, &params, frames)
+    drape_with(avatar, pattern, params, frames)
 }
 
-fn drape_with(avatar: &Path, pattern: &Path, params: &SimParams, frames: u32) -> Outcome {
+fn drape_with(avatar: &Path, pattern: &Path, params: SimParams, frames: u32) -> Outcome {
     let t = Instant::now();
-    let params = params.clone();
     let spec = GarmentSpec::Pattern(pattern.to_path_buf());
     let scene = Scene::load(avatar, "m", &spec, &params).unwrap_or_else(|e| panic!("{e}"));
     // the product's collider: the layered maps and the side view (`tryon drape`, the viewer)
@@ -261,7 +260,7 @@ fn ours(name: &str) -> PathBuf {
 /// through each other, with it (3 mm) at most a tenth as many pairs cross (measured: 80 and 6
 /// at 2 cm spacing), and the skirt is worn as without it: seams closed, nothing inside the body.
 #[test]
-fn garmentcode_skirt_folds_pass_through_themselves_only_without_self_collision() {
+fn garmentcode_skirt_folds_cross_themselves_a_tenth_as_often_with_self_collision() {
     let Some(data) = shared_data() else { return };
     let pattern = data.join("patterns/garmentcode/skirt-2panel.json");
     let run = |self_thickness_m: f32| {
@@ -271,7 +270,7 @@ fn garmentcode_skirt_folds_pass_through_themselves_only_without_self_collision()
             self_thickness_m,
             ..SimParams::default()
         };
-        drape_with(&mannequin(), &pattern, &params, 120)
+        drape_with(&mannequin(), &pattern, params, 120)
     };
     let (off, on) = (run(0.0), run(0.003));
     assert_worn(&on, "skirt-2panel, self-collision on");

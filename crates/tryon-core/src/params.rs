@@ -158,8 +158,8 @@ pub struct SimParams {
     pub ground: bool,
     /// Cloth self-collision: particles keep this far from the cloth's own triangles, metres;
     /// 0 turns self-collision off (`cloth::self_collision`). Default: 0 (off: at 3 mm it costs
-    /// 25-28 % of the default t-shirt's frame, against the real-time floors the explicit drape
-    /// already misses; BENCHMARKS.md, *Cloth self-collision*).
+    /// about a quarter of the default t-shirt's frame, against the real-time floors the explicit
+    /// drape already misses; BENCHMARKS.md, *Cloth self-collision*).
     pub self_thickness_m: f32,
     /// Projective Dynamics steps per frame; only read when `integrator` is PD. Default: 1.
     pub pd_substeps: u32,

@@ -52,7 +52,8 @@ pub const FLAT_CONE_COS: f32 = 0.5;
 pub struct SelfPassStats {
     /// Particle–triangle contacts resolved.
     pub contacts: usize,
-    /// Particles tested (awake, not pinned).
+    /// Particles tested against every triangle: all awake ones in a full pass, the fast ones in
+    /// a partial pass (the others meet only the retested triangles).
     pub tested: usize,
     /// The pass was skipped because the cloth is flat (see [`FLAT_CONE_COS`]).
     pub flat: bool,
@@ -513,17 +514,17 @@ impl SelfCollision {
         let cell = self.cell_m.max(2.0 * th);
         let tris = &cloth.triangles;
         // the retested triangles: all in a full pass, else those with a fast or
-        // out-of-margin corner
+        // out-of-margin corner (read by partial passes only)
         self.retested.clear();
-        self.retested.extend(
-            tris.iter()
-                .map(|t| full || t.iter().any(|&v| stale[v as usize])),
-        );
-        let ids: Vec<u32> = (0..tris.len() as u32)
-            .filter(|&t| self.retested[t as usize])
-            .collect();
+        let ids: Option<Vec<u32>> = (!full).then(|| {
+            self.retested
+                .extend(tris.iter().map(|t| t.iter().any(|&v| stale[v as usize])));
+            (0..tris.len() as u32)
+                .filter(|&t| self.retested[t as usize])
+                .collect()
+        });
         self.retest
-            .build_some(&self.cur, &self.anchor, tris, Some(&ids), th, cell);
+            .build_some(&self.cur, &self.anchor, tris, ids.as_deref(), th, cell);
         let near = Near {
             th,
             classes: &self.classes,
