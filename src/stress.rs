@@ -474,6 +474,17 @@ fn cases(quick: bool) -> Vec<Case> {
                 .allow_px(allow_px),
         );
     }
+    // self-collision on the 1 cm mannequin: 3 mm is many times that sheet's spacing, so the
+    // thickness kept is capped at half of it (`cloth::self_collision::MAX_THICKNESS_OF_SPACING`)
+    let thick = SimParams {
+        self_thickness_m: 0.003,
+        ..d.clone()
+    };
+    cases.push(
+        Case::new("self_collision_1cm", thick, n, f)
+            .group("scale")
+            .body(Body::Mannequin(0.01)),
+    );
     cases
 }
 

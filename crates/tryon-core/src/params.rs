@@ -434,8 +434,8 @@ pub static SPECS: &[ParamSpec] = &[
         Collision,
         "Cloth self-collision: particles keep this far from the cloth's own triangles (not the \
          ones they belong to); 0 (the default) turns self-collision off. At 3 mm it costs about a \
-         quarter of the default t-shirt's frame. 3 mm suits 1 cm spacing; keep it under about half \
-         the spacing."
+         quarter of the default t-shirt's frame. 3 mm suits 1 cm spacing; the thickness kept is at \
+         most half the cloth's mean edge length (a larger one pushes the resting cloth apart)."
     ),
     spec!(
         stretch_stiffness_n_per_m,

@@ -412,6 +412,14 @@ pub struct SelfCollision {
 /// anchor) that has since left that margin is retested in the pass's own grid instead.
 pub const GRID_MARGIN: f32 = 1.0;
 
+/// The thickness self-collision keeps is at most this many times the cloth's mean stretch-spring
+/// rest length ([`SelfCollision::thickness_m`]). A thickness near the particle spacing puts a
+/// resting cloth's own neighbourhood (a particle and the triangles one ring out, about 0.9
+/// spacings away on a regular mesh) inside it, and every pass pushes the cloth apart against its
+/// springs: `tryon stress` drapes a sheet scaled with its body to 1 cm, where 3 mm is many times
+/// the spacing, and that stretched a spring to 4x until the guard stopped the run.
+pub const MAX_THICKNESS_OF_SPACING: f32 = 0.5;
+
 impl SelfCollision {
     /// Starts a frame: every anchor is the cloth as it is now.
     pub fn begin_frame(&mut self, cloth: &Cloth) {
@@ -442,7 +450,8 @@ impl SelfCollision {
     /// of the frame.
     pub fn after_step(&mut self, p: &SimParams, cloth: &Cloth, last: bool) -> bool {
         let n = cloth.pos.len();
-        if p.self_thickness_m <= 0.0 || self.anchor.len() != n || n == 0 {
+        let th = self.thickness_m(p);
+        if th <= 0.0 || self.anchor.len() != n || n == 0 {
             return false;
         }
         let sum: Vec3 = cloth
@@ -462,11 +471,23 @@ impl SelfCollision {
                 .map(|(x, a)| (*x - drift).distance(*a)),
         );
         let most = self.motion.iter().copied().fold(0.0f32, f32::max);
-        last || 2.0 * most >= PASS_MOTION * p.self_thickness_m
+        last || 2.0 * most >= PASS_MOTION * th
+    }
+
+    /// The thickness the passes keep, metres: `self_thickness_m`, at most
+    /// [`MAX_THICKNESS_OF_SPACING`] times the mean stretch-spring rest length of the cloth seen
+    /// by the last [`SelfCollision::begin_frame`] (0: off).
+    pub fn thickness_m(&self, p: &SimParams) -> f32 {
+        let th = p.self_thickness_m.max(0.0);
+        if self.cell_m > 0.0 {
+            th.min(MAX_THICKNESS_OF_SPACING * self.cell_m)
+        } else {
+            th
+        }
     }
 
     /// One pass: resolves the contacts of awake particles (not in `skip`) with non-adjacent
-    /// triangles closer than `self_thickness_m`, then moves the anchors of the particles tested
+    /// triangles closer than the thickness ([`SelfCollision::thickness_m`]), then moves the anchors of the particles tested
     /// here to where they are.
     ///
     /// The `last` step's pass is full. Any other is partial: the particles a quarter thickness
@@ -482,7 +503,7 @@ impl SelfCollision {
         skip: &[bool],
         last: bool,
     ) -> SelfPassStats {
-        let th = p.self_thickness_m;
+        let th = self.thickness_m(p);
         let mut stats = SelfPassStats::default();
         let n = cloth.pos.len();
         if th <= 0.0 || self.anchor.len() != n || skip.iter().all(|&s| s) {
@@ -892,6 +913,63 @@ mod tests {
         // the filter only exchanges momentum
         assert!((momentum(&cloth) - m0).length() < 1e-6);
         assert!(cloth.vel[3].z - cloth.vel[0].z >= -1e-6);
+    }
+
+    /// A resting sheet of 1 mm spacing, bent so it is not flat, with a thickness of 5 mm: the
+    /// thickness kept is half the mean spacing, so the pass finds no contact and moves nothing
+    /// (at 5 mm every particle would be inside the thickness of triangles one ring out, and the
+    /// pass would push the sheet apart against its springs).
+    #[test]
+    fn a_thickness_beyond_the_spacing_is_capped_at_half_of_it() {
+        let mm = 0.001;
+        let (nx, ny) = (12usize, 12usize);
+        let mut pos = Vec::new();
+        for j in 0..ny {
+            for i in 0..nx {
+                let x = i as f32 * mm;
+                // bent round a cylinder of radius 4 mm (through 158 degrees: not flat)
+                let a = x / (4.0 * mm);
+                pos.push(Vec3::new(
+                    4.0 * mm * a.sin(),
+                    j as f32 * mm,
+                    4.0 * mm * (1.0 - a.cos()),
+                ));
+            }
+        }
+        let mut tris = Vec::new();
+        for j in 0..ny - 1 {
+            for i in 0..nx - 1 {
+                let k = (j * nx + i) as u32;
+                let (a, b, c, d) = (k, k + 1, k + nx as u32, k + nx as u32 + 1);
+                tris.extend([[a, b, d], [a, d, c]]);
+            }
+        }
+        let mut cloth = Cloth::from_mesh(pos, tris, 0.1);
+        let before = cloth.pos.clone();
+        let p = SimParams {
+            self_thickness_m: 5.0 * mm,
+            ..SimParams::default()
+        };
+        let mut sc = SelfCollision::default();
+        sc.begin_frame(&cloth);
+        let th = sc.thickness_m(&p);
+        let mean: f32 =
+            cloth.stretch.iter().map(|s| s.rest_m).sum::<f32>() / cloth.stretch.len() as f32;
+        assert!(
+            (th - MAX_THICKNESS_OF_SPACING * mean).abs() < 1e-7,
+            "{th} against mean {mean}"
+        );
+        let skip = vec![false; cloth.len()];
+        let s = sc.pass(&p, &mut cloth, &skip, true);
+        assert!(!s.flat);
+        assert_eq!(s.contacts, 0, "{s:?}");
+        assert_eq!(cloth.pos, before);
+        // a thickness under the cap is kept as set
+        let thin = SimParams {
+            self_thickness_m: 0.2 * mm,
+            ..p
+        };
+        assert_eq!(sc.thickness_m(&thin), 0.2 * mm);
     }
 
     /// A triangle slides far from where the whole-cloth grid saw it (its anchors moving with
