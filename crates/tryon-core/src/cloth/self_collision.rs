@@ -487,8 +487,8 @@ impl SelfCollision {
     }
 
     /// One pass: resolves the contacts of awake particles (not in `skip`) with non-adjacent
-    /// triangles closer than the thickness ([`SelfCollision::thickness_m`]), then moves the anchors of the particles tested
-    /// here to where they are.
+    /// triangles closer than the thickness ([`SelfCollision::thickness_m`]), then moves the
+    /// anchors of the particles tested here to where they are.
     ///
     /// The `last` step's pass is full. Any other is partial: the particles a quarter thickness
     /// or more from their anchors (the fast ones) are retested against every triangle, and every
