@@ -106,6 +106,10 @@ pub struct FrameStats {
     pub stopped: bool,
     /// Particles asleep at the end of the frame (`SimParams::sleep_speed_m_per_s`).
     pub asleep: usize,
+    /// The self-collision thickness this frame kept, metres: `self_thickness_m`, capped at
+    /// half the cloth's mean edge length (`cloth::self_collision::SelfCollision::thickness_m`);
+    /// 0 when self-collision is off.
+    pub self_thickness_m: f32,
 }
 
 /// Running totals over all frames.
@@ -346,6 +350,7 @@ impl Pipeline {
         if self_on {
             let t = Instant::now();
             self.self_collision.begin_frame(&st.cloth);
+            fs.self_thickness_m = self.self_collision.thickness_m(p);
             fs.stages.self_ms += ms_since(t);
         }
         let mut time = st.time_s;

@@ -484,7 +484,7 @@ pub fn state_json(model: &Model, ui: &super::ui::UiState, ids: &[usize]) -> serd
         "time_s": lane.map(|l| l.time_s),
         "integrator": lane.map(|l| l.integrator.name()),
         "iterations": lane.map(|l| l.last_frame.stages.iterations),
-        "self_collision": lane.map(|l| serde_json::json!({"ms": l.last_frame.stages.self_ms, "passes": l.last_frame.stages.self_passes, "contacts": l.last_frame.stages.self_contacts})),
+        "self_collision": lane.map(|l| serde_json::json!({"ms": l.last_frame.stages.self_ms, "passes": l.last_frame.stages.self_passes, "contacts": l.last_frame.stages.self_contacts, "thickness_m": l.last_frame.self_thickness_m})),
         "substeps": lane.map(|l| l.last_frame.substeps),
         "strain": lane.map(|l| serde_json::json!({"mean": l.strain_mean, "max": l.strain_max})),
         "realtime_factor": model.snapshot.as_ref().and_then(|s| s.realtime_factor),

@@ -1514,14 +1514,24 @@ fn stats(ui: &mut egui::Ui, model: &Model, st: &UiState) {
                     "self-collision",
                     "the cloth self-collision stage in the last simulated frame: wall time, \
                      passes (each after a step that moved some particle half the self thickness) \
-                     and particle–triangle self-contacts resolved; off while the self thickness \
-                     is 0",
+                     and particle–triangle self-contacts resolved, and the thickness kept (at \
+                     most half the cloth's mean edge length: marked \"capped\" when that is less \
+                     than the slider's); off while the self thickness is 0",
                 );
                 ui.label(match l0 {
                     Some(l) if model.settings.params.self_thickness_m > 0.0 => {
                         let st = &l.last_frame.stages;
+                        // the thickness kept, where the frame ran the stage (not at rest)
+                        let kept = l.last_frame.self_thickness_m;
+                        let thickness = if kept <= 0.0 {
+                            String::new()
+                        } else if kept < model.settings.params.self_thickness_m {
+                            format!(" · {:.1} mm (capped)", kept * 1e3)
+                        } else {
+                            format!(" · {:.1} mm", kept * 1e3)
+                        };
                         format!(
-                            "{:.1} ms · {} passes · {} contacts",
+                            "{:.1} ms · {} passes · {} contacts{thickness}",
                             st.self_ms, st.self_passes, st.self_contacts
                         )
                     }
