@@ -108,7 +108,7 @@ pub struct FrameStats {
     pub asleep: usize,
     /// The self-collision thickness this frame kept, metres: `self_thickness_m`, capped at
     /// half the cloth's mean edge length (`cloth::self_collision::SelfCollision::thickness_m`);
-    /// 0 when self-collision is off.
+    /// 0 when the frame ran no self-collision (off, at rest, or stopped by the guard).
     pub self_thickness_m: f32,
 }
 

@@ -158,6 +158,12 @@ impl Cloth {
         self.pos.iter().chain(&self.vel).any(|v| !v.is_finite())
     }
 
+    /// Mean rest length of the stretch springs (the mesh edges), metres; `None` without any.
+    pub fn mean_stretch_rest_m(&self) -> Option<f32> {
+        let n = self.stretch.len();
+        (n > 0).then(|| self.stretch.iter().map(|s| s.rest_m).sum::<f32>() / n as f32)
+    }
+
     /// Largest distance between the two particles of a seam pair, metres (0 with no seams).
     pub fn max_seam_gap_m(&self) -> f32 {
         self.seams

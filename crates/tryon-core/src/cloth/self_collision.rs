@@ -390,7 +390,9 @@ pub struct SelfCollision {
     retest: TriangleGrid,
     classes: Vec<u32>,
     topology: (usize, usize, usize),
-    cell_m: f32,
+    /// Mean stretch-spring rest length at the last topology change, metres (0: no springs):
+    /// the grid's least cell size and the thickness cap's spacing.
+    mean_edge_m: f32,
     /// Each particle's last tested position in the mean step's frame, metres.
     anchor: Vec<Vec3>,
     /// Displacement of the mean step's frame, summed over steps since the topology was set,
@@ -427,11 +429,7 @@ impl SelfCollision {
         if topo != self.topology {
             self.topology = topo;
             self.classes = seam_classes(cloth.pos.len(), &cloth.seams);
-            let (sum, k) = cloth
-                .stretch
-                .iter()
-                .fold((0.0f32, 0usize), |(s, k), sp| (s + sp.rest_m, k + 1));
-            self.cell_m = if k > 0 { sum / k as f32 } else { 0.01 };
+            self.mean_edge_m = cloth.mean_stretch_rest_m().unwrap_or(0.0);
             self.drift_m = Vec3::ZERO;
             self.built.clear();
         }
@@ -479,8 +477,8 @@ impl SelfCollision {
     /// by the last [`SelfCollision::begin_frame`] (0: off).
     pub fn thickness_m(&self, p: &SimParams) -> f32 {
         let th = p.self_thickness_m.max(0.0);
-        if self.cell_m > 0.0 {
-            th.min(MAX_THICKNESS_OF_SPACING * self.cell_m)
+        if self.mean_edge_m > 0.0 {
+            th.min(MAX_THICKNESS_OF_SPACING * self.mean_edge_m)
         } else {
             th
         }
@@ -532,7 +530,13 @@ impl SelfCollision {
         let stale: Vec<bool> = (0..n).map(|i| self.fast[i] || out(i)).collect();
         let full = last || !valid || 8 * stale.iter().filter(|&&s| s).count() >= n;
         stats.full = full;
-        let cell = self.cell_m.max(2.0 * th);
+        // cells of a mean edge (1 cm without springs), at least two thicknesses
+        let edge = if self.mean_edge_m > 0.0 {
+            self.mean_edge_m
+        } else {
+            0.01
+        };
+        let cell = edge.max(2.0 * th);
         let tris = &cloth.triangles;
         // the retested triangles: all in a full pass, else those with a fast or
         // out-of-margin corner (read by partial passes only)
@@ -773,10 +777,7 @@ pub fn self_intersections(cloth: &Cloth) -> usize {
         return 0;
     }
     let classes = seam_classes(pos.len(), &cloth.seams);
-    let mean_edge = {
-        let s: f32 = cloth.stretch.iter().map(|s| s.rest_m).sum();
-        (s / cloth.stretch.len().max(1) as f32).max(1e-4)
-    };
+    let mean_edge = cloth.mean_stretch_rest_m().unwrap_or(0.0).max(1e-4);
     let mut grid = TriangleGrid::default();
     grid.build(pos, pos, tris, 0.0, 2.0 * mean_edge);
     let corners = |t: u32| tris[t as usize].map(|v| pos[v as usize]);
