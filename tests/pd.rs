@@ -32,7 +32,7 @@ fn sheet_on_sphere(p: &SimParams, frames: usize) -> (Simulation, ExactBody, tryo
 }
 
 #[test]
-fn sheet_on_sphere_ends_outside_with_small_strain_and_one_step_a_frame() {
+fn sheet_on_sphere_ends_outside_with_small_strain_and_the_scheduled_steps() {
     let p = pd();
     let (sim, exact, bbox) = sheet_on_sphere(&p, 120);
     assert!(!sim.cloth.has_nan());
@@ -40,9 +40,10 @@ fn sheet_on_sphere_ends_outside_with_small_strain_and_one_step_a_frame() {
     assert_eq!(acc.penetrating_particles, 0, "inside the sphere: {acc:?}");
     let s = strain(&sim.cloth);
     assert!(s.mean <= 0.04 && s.p99 <= 0.5, "strain {s:?}");
-    // the large step: the first frame takes the placement steps, then (the sheet is never
-    // torn) one step a frame, or none once at rest
-    let most = sim.totals.frames + tryon::cloth::pd::PLACEMENT_STEPS as u64 - 1;
+    // the large steps: the first frame takes the placement steps, then (the sheet is never
+    // torn) `pd_substeps` a frame, or none once at rest
+    let n = p.pd_substeps as u64;
+    let most = sim.totals.frames * n + tryon::cloth::pd::PLACEMENT_STEPS as u64 - n;
     assert!(sim.totals.steps <= most, "{} steps", sim.totals.steps);
     assert_eq!(sim.totals.recoveries, 0);
     // it rests on the sphere: some particles in contact, none falling fast

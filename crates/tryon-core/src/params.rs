@@ -142,7 +142,8 @@ pub struct SimParams {
     /// Seconds over which gravity is eased in from zero (draping tools sew first). Default: 0.5.
     pub gravity_ease_s: f32,
     /// Time integrator. Default: explicit Euler (the paper's method; Projective Dynamics is not
-    /// yet accurate enough on every garment to replace it, BENCHMARKS.md).
+    /// yet accurate and stable enough on every garment and stress case to replace it,
+    /// BENCHMARKS.md, *Projective Dynamics as the default*).
     pub integrator: Integrator,
     /// XPBD substeps per frame, one constraint iteration each; only read when
     /// `integrator` is XPBD. Default: 20 (on the default t-shirt: 7x fewer steps than the
@@ -161,10 +162,10 @@ pub struct SimParams {
     /// about a quarter of the default t-shirt's frame, against the real-time floors the explicit
     /// drape already misses; BENCHMARKS.md, *Cloth self-collision*).
     pub self_thickness_m: f32,
-    /// Projective Dynamics steps per frame; only read when `integrator` is PD. Default: 1.
+    /// Projective Dynamics steps per frame; only read when `integrator` is PD. Default: 2.
     pub pd_substeps: u32,
     /// Projective Dynamics local-global iterations per step at most (fewer once the iterate
-    /// stops moving); only read when `integrator` is PD. Default: 5.
+    /// stops moving); only read when `integrator` is PD. Default: 3.
     pub pd_iterations: u32,
 }
 
@@ -196,8 +197,8 @@ impl Default for SimParams {
             sleep_speed_m_per_s: 0.005,
             ground: true,
             self_thickness_m: 0.0,
-            pd_substeps: 1,
-            pd_iterations: 5,
+            pd_substeps: 2,
+            pd_iterations: 3,
         }
     }
 }

@@ -583,13 +583,16 @@ pub const REST_SPEED_M_PER_S: f32 = 0.02;
 /// Simulated seconds the cloth must stay still to be at rest.
 pub const REST_SECONDS: f64 = 1.0;
 /// A still frame may have this fraction of the particles (at least one) above
-/// [`REST_SPEED_M_PER_S`], none of them above [`REST_TWITCH_FACTOR`] times it: on the default
-/// t-shirt under Projective Dynamics single contact particles twitch by 0.3-3 mm once every
-/// second or so after everything else is still, and with "every particle" the drape reached
-/// rest 2 simulated seconds after the garment had visibly stopped.
-pub const REST_MOVING_FRACTION: f64 = 0.0005;
+/// [`REST_SPEED_M_PER_S`], none of them above [`REST_TWITCH_FACTOR`] times it. Under Projective
+/// Dynamics single particles (traced on the two-panel skirt: contact particles at the spine
+/// under the waistband) flicker between two contact points after everything else is still.
+/// Measured at two steps a frame on the MakeHuman male, over the last 2 s of a 10 s drape: at
+/// most 8 of 16,970 particles of the trousers moved, 9 of 8,662 of the two-panel skirt, 11 of
+/// 21,872 of pants-long, at up to 0.57 m/s (a bound of 0.05 % and 0.2 m/s kept six of the nine
+/// garments from ever reaching rest).
+pub const REST_MOVING_FRACTION: f64 = 0.002;
 /// See [`REST_MOVING_FRACTION`].
-pub const REST_TWITCH_FACTOR: f32 = 10.0;
+pub const REST_TWITCH_FACTOR: f32 = 30.0;
 
 /// Decides when a cloth has come to rest: for [`REST_SECONDS`] of simulated time, every frame
 /// moved each particle less than [`REST_SPEED_M_PER_S`] × frame time, but for at most

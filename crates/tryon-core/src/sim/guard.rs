@@ -475,18 +475,20 @@ mod tests {
         assert!(!fs.stopped);
     }
 
-    /// The guard covers Projective Dynamics through the same checks: two iterations of a stiff
-    /// sheet at a 0.099 s frame (six times the default) leave springs past the overstretch limit,
-    /// and the frame is redone in halved steps instead.
+    /// The guard covers Projective Dynamics through the same checks: one step of two iterations
+    /// of a very stiff sheet (100 kN/m, the range's top) at a 0.099 s frame (six times the
+    /// default) leaves springs past the overstretch limit, and the frame is redone in halved
+    /// steps instead. (At 20 kN/m it tripped with Chebyshev's ρ at 0.9, not at 0.8.)
     #[test]
     fn projective_dynamics_frames_are_guarded_too() {
         let body = uv_sphere(Vec3::new(0.0, 1.0, 0.0), 0.3, 32, 64);
         let p = SimParams {
             map_size: 128,
             integrator: crate::params::Integrator::Pd,
+            pd_substeps: 1,
             pd_iterations: 2,
             frame_dt_s: 0.099,
-            stretch_stiffness_n_per_m: 20000.0,
+            stretch_stiffness_n_per_m: 100000.0,
             ..SimParams::default()
         };
         let maps = bake_cpu(&body, p.epsilon_m, p.map_size).expect("bake");
