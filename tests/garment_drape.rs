@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tryon::garment::{build_garment, build_garment_with, read_pattern};
 use tryon::mesh::exact::ExactBody;
+use tryon::params::Integrator;
 use tryon::scene::{GarmentSpec, Scene};
 use tryon::sim::Simulation;
 use tryon::SimParams;
@@ -264,7 +265,11 @@ fn garmentcode_skirt_folds_cross_themselves_a_tenth_as_often_with_self_collision
     let Some(data) = shared_data() else { return };
     let pattern = data.join("patterns/garmentcode/skirt-2panel.json");
     let run = |self_thickness_m: f32| {
+        // explicit Euler: under Projective Dynamics (two steps a frame) the skirt's folds
+        // crossed each other in 2 pairs only without self-collision, too few to show the stage
+        // at work (the stage is the same for every integrator)
         let params = SimParams {
+            integrator: Integrator::ExplicitEuler,
             particle_spacing_m: 0.02,
             map_size: 512,
             self_thickness_m,

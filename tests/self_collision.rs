@@ -7,7 +7,7 @@ use glam::Vec3;
 use tryon::cloth::self_collision::self_intersections;
 use tryon::cloth::Cloth;
 use tryon::collide::CollisionStats;
-use tryon::params::SimParams;
+use tryon::params::{Integrator, SimParams};
 use tryon::sim::{BodyCollider, Pipeline, StageCounters};
 
 /// Nothing to collide with but the cloth itself.
@@ -57,7 +57,12 @@ fn sheet(p: &SimParams) -> Cloth {
 /// Drapes for `frames` frames; the final cloth, the stage totals, the self-contacts of the
 /// first frame and the most intersecting triangle pairs seen at any frame from the tenth.
 fn drape(self_thickness_m: f32, frames: usize) -> (Cloth, StageCounters, u64, usize) {
+    // explicit Euler: the scene was made for it. Under Projective Dynamics (two steps a frame)
+    // the halves hang apart below the bar and never come within the thickness (0 self-contacts
+    // in 75 frames), so the scene would not test the stage, which is the same for every
+    // integrator
     let p = SimParams {
+        integrator: Integrator::ExplicitEuler,
         self_thickness_m,
         ground: false,
         gravity_ease_s: 0.0,
