@@ -41,7 +41,9 @@ impl std::str::FromStr for CollisionMode {
 #[serde(rename_all = "lowercase")]
 pub enum Integrator {
     /// The paper's baseline: symplectic Euler, Eq. (1), with the step from the explicit
-    /// stability bound (`cloth::step`). The reference the other integrators are measured by.
+    /// stability bound (`cloth::step`). The default, and the reference the other integrators
+    /// are measured by.
+    #[default]
     #[serde(rename = "explicit")]
     ExplicitEuler,
     /// XPBD with small steps (Macklin et al. 2019): `xpbd_substeps` substeps per frame, one
@@ -50,8 +52,6 @@ pub enum Integrator {
     /// Projective Dynamics (Bouaziz et al. 2014): `pd_substeps` implicit-Euler steps per frame
     /// (more while a garment is being placed), up to `pd_iterations` local-global iterations
     /// each on a prefactored sparse Cholesky, constraints from the same springs (`cloth::pd`).
-    /// The default (BENCHMARKS.md, *Projective Dynamics as the default*).
-    #[default]
     Pd,
 }
 
@@ -141,8 +141,9 @@ pub struct SimParams {
     pub weld_distance_m: f32,
     /// Seconds over which gravity is eased in from zero (draping tools sew first). Default: 0.5.
     pub gravity_ease_s: f32,
-    /// Time integrator. Default: Projective Dynamics, two steps of three iterations a frame
-    /// (explicit Euler, the paper's method, stays selectable as the reference; BENCHMARKS.md).
+    /// Time integrator. Default: explicit Euler (the paper's method; Projective Dynamics is not
+    /// yet accurate and stable enough on every garment and stress case to replace it,
+    /// BENCHMARKS.md, *Projective Dynamics, fourth pass*).
     pub integrator: Integrator,
     /// XPBD substeps per frame, one constraint iteration each; only read when
     /// `integrator` is XPBD. Default: 20 (on the default t-shirt: 7x fewer steps than the
@@ -191,7 +192,7 @@ impl Default for SimParams {
             seam_max_force_n: 0.02,
             weld_distance_m: 0.004,
             gravity_ease_s: 0.5,
-            integrator: Integrator::Pd,
+            integrator: Integrator::ExplicitEuler,
             xpbd_substeps: 20,
             sleep_speed_m_per_s: 0.005,
             ground: true,
@@ -1003,7 +1004,7 @@ mod tests {
         // older parameter files without the new fields still load, with the defaults
         let old: SimParams =
             serde_json::from_str("{\"friction\": 0.5}").expect("old parameter file");
-        assert_eq!(old.integrator, Integrator::Pd);
+        assert_eq!(old.integrator, Integrator::ExplicitEuler);
         assert_eq!(old.xpbd_substeps, 20);
     }
 

@@ -48,7 +48,7 @@ use rayon::prelude::*;
 /// An iteration whose largest particle move is under this ends the step's solve, metres.
 pub const TOLERANCE_M: f32 = 1e-4;
 /// Spectral radius estimate of the local-global iteration used by the Chebyshev weights.
-/// Measured (BENCHMARKS.md, *Projective Dynamics as the default*): at 0.9, two steps a frame
+/// Measured (BENCHMARKS.md, *Projective Dynamics, fourth pass*): at 0.9, two steps a frame
 /// over-relax the crumpled regions (a trouser crotch), about 120 particles keep moving at up
 /// to 0.36 m/s and the drape never rests; at 0.8 about 6 do.
 pub const CHEBYSHEV_RHO: f64 = 0.8;
