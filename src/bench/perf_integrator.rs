@@ -31,7 +31,7 @@ const QUICK_MAX_SIMULATED_S: f64 = 0.5;
 /// XPBD substeps per frame compared.
 pub const XPBD_SUBSTEPS: [u32; 4] = [5, 10, 20, 40];
 /// Projective Dynamics (steps per frame, iterations per step) compared.
-pub const PD_SCHEDULES: [(u32, u32); 3] = [(1, 5), (1, 10), (2, 10)];
+pub const PD_SCHEDULES: [(u32, u32); 4] = [(1, 5), (2, 3), (1, 10), (2, 10)];
 /// The 20k-particle garment of the comparison (21,872 particles), in the shared data folder.
 pub const LARGE_GARMENT: &str = "patterns/garmentcode/pants-long.json";
 /// Everything measured on one cloth state.
