@@ -75,3 +75,23 @@ fn stiffer_stretch_springs_strain_less() {
     let (sa, sb) = (strain(&a.cloth), strain(&b.cloth));
     assert!(sa.mean > sb.mean, "15 N/m {sa:?} vs 60 N/m {sb:?}");
 }
+
+/// Bend springs as stiff as the range allows (100 kN/m, against 60 N/m stretch) go into the
+/// system matrix (`pd::bend_in_matrix`); left out of it, they act explicitly inside each
+/// iteration and the guard stops the drape (the stress case `bend=100000` did at frame 18).
+#[test]
+fn the_stiffest_bend_springs_do_not_stop_the_drape() {
+    let p = SimParams {
+        bend_stiffness_n_per_m: 100_000.0,
+        ..pd()
+    };
+    assert!(tryon::cloth::pd::bend_in_matrix(&p));
+    assert!(!tryon::cloth::pd::bend_in_matrix(&pd()));
+    let (sim, _, _) = sheet_on_sphere(&p, 40);
+    assert!(!sim.cloth.has_nan());
+    assert!(
+        !sim.totals.stopped,
+        "the guard stopped: {:?}",
+        sim.totals.last_fault
+    );
+}

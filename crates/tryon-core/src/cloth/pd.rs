@@ -77,6 +77,20 @@ pub const PLACEMENT_TORN_FRACTION: f32 = 0.0003;
 pub const PLACEMENT_MAX_S: f64 = 0.5;
 /// Steps per frame (one local-global iteration each) in the placement phase.
 pub const PLACEMENT_STEPS: u32 = 16;
+/// Bend springs enter the system matrix when their stiffness is at least this fraction of the
+/// stretch springs'. Left out, a bend spring acts through the right-hand side alone, like an
+/// explicit spring inside each iteration: at the bend range's top (100 kN/m against 60 N/m
+/// stretch) the stress case `bend=100000` under PD was stopped by the guard at frame 18 (kinetic
+/// energy 8.6e-3 J to 1.7e4 J); in the matrix it drapes on. Real fabrics are far below
+/// (docs/fabrics.md: bend / stretch about 1e-4), as is the default (1 / 60), so they keep the
+/// smaller factor (module docs).
+pub const BEND_IN_MATRIX_RATIO: f32 = 0.1;
+
+/// True when `p`'s bend springs go into the system matrix ([`BEND_IN_MATRIX_RATIO`]).
+pub fn bend_in_matrix(p: &SimParams) -> bool {
+    p.bend_stiffness_n_per_m >= BEND_IN_MATRIX_RATIO * p.stretch_stiffness_n_per_m
+}
+
 /// Constraints per parallel task of the local step.
 const CHUNK: usize = 4096;
 /// Shortest constraint length that still has a direction, metres.
@@ -247,9 +261,14 @@ impl PdSolver {
                 .enumerate()
                 .map(|(i, &m)| (i as u32, i as u32, m)),
         );
-        // bend springs stay out of the matrix (see the module docs): they still act through
-        // the right-hand side, so the fixed point is the same
-        for c in cons.iter().filter(|c| !matches!(c.kind, Kind::Compression)) {
+        // bend springs stay out of the matrix (see the module docs) unless they are stiff
+        // against the stretch springs ([`BEND_IN_MATRIX_RATIO`]): they still act through the
+        // right-hand side, so the fixed point is the same
+        let bend_in = bend_in_matrix(p);
+        for c in cons
+            .iter()
+            .filter(|c| bend_in || !matches!(c.kind, Kind::Compression))
+        {
             let w = c.w as f64;
             entries.push((c.i, c.i, w));
             entries.push((c.j, c.j, w));
