@@ -22,8 +22,8 @@
 //!      stretch) changes the iteration's convergence by little, and without their 2-ring
 //!      couplings the factor holds 0.49 M entries instead of 1.09 M on the default t-shirt, so
 //!      a solve reads half the memory (measured: 2.5 ms against 5-7 ms, loaded machine; strain
-//!      at rest unchanged or lower). Bend springs at least [`BEND_IN_MATRIX_RATIO`] as stiff as
-//!      the stretch springs go in after all. Solving for the change `Δ = x_new − x` means single
+//!      at rest unchanged or lower). Bend springs whose stiffness is at least
+//!      [`BEND_IN_MATRIX_RATIO`] times the stretch springs' go in after all. Solving for the change `Δ = x_new − x` means single
 //!      precision loses digits of the change only, never of the position;
 //!    - Chebyshev acceleration of the iterates (Wang 2015) and an early exit once the largest
 //!      change of an iteration is under [`TOLERANCE_M`];
