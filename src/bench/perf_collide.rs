@@ -410,8 +410,9 @@ pub fn run(cfg: &PerfConfig) -> anyhow::Result<Vec<PerfRow>> {
             &params,
             &rec.queries.snapshots,
         )?);
-        // the large steps of Projective Dynamics (one step a 1/60 s frame), recorded after its
-        // placement phase, while the garment still falls onto the body
+        // the large steps of Projective Dynamics (`pd_substeps` steps a 1/60 s frame, 2 by
+        // default), recorded after its placement phase, while the garment still falls onto the
+        // body
         let pd_scene = queries::BenchScene {
             name: scene.name.clone(),
             label: scene.label.clone(),
