@@ -8,7 +8,7 @@ use crate::body::shapes::{merged, thin_box, uv_sphere, x_cylinder};
 use crate::cloth::{sheet::sheet_cloth, Cloth};
 use crate::mesh::exact::ExactBody;
 use crate::mesh::{Aabb, TriMesh};
-use crate::params::{CollisionMode, Integrator, SimParams};
+use crate::params::{CollisionMode, SimParams};
 use crate::report::measure;
 use crate::sim::Simulation;
 use glam::Vec3;
@@ -678,20 +678,8 @@ fn run_case_inner(case: &Case) -> (bool, Worst, String) {
     };
     let mut ok = true;
     // cloth that starts inside is pushed out at once, which stores elastic energy by design:
-    // energy is judged from the state 10 frames in, and under Projective Dynamics 10 frames
-    // after its placement phase. Its small steps hold the pushed-out sheet's torn springs at one
-    // fixed point of the truncated iterations, the large steps after it at another: traced, the
-    // stored elastic energy (272 in the units of the check) moved by 0.4 % at the switch,
-    // which read as a growth of 1.08; from 10 frames later on it stays within 0.008.
-    let start_up_frames = match p.integrator {
-        Integrator::Pd => (crate::cloth::pd::PLACEMENT_MAX_S / p.frame_dt_s as f64).ceil() as u32,
-        _ => 0,
-    };
-    let reference_frame = if case.start == Start::Inside {
-        10 + start_up_frames
-    } else {
-        0
-    };
+    // energy is judged from the state 10 frames in
+    let reference_frame = if case.start == Start::Inside { 10 } else { 0 };
     // the thin axis of a plate, the travel axis otherwise
     let axis = if case.v0.z != 0.0 { 2 } else { 1 };
     let margin = 0.01f32.min(0.1 * bbox.size().max_element());

@@ -584,8 +584,8 @@ pub const REST_SPEED_M_PER_S: f32 = 0.02;
 pub const REST_SECONDS: f64 = 1.0;
 /// A still frame may have this fraction of the particles (at least one) above
 /// [`REST_SPEED_M_PER_S`], none of them above [`REST_TWITCH_FACTOR`] times it. Under Projective
-/// Dynamics single particles (traced on the two-panel skirt: contact particles at the spine
-/// under the waistband) flicker between two contact points after everything else is still.
+/// Dynamics single contact particles (traced on the two-panel skirt and the trousers: at the
+/// spine under the waistband) flicker between two contact points after everything else is still.
 /// Measured at two steps a frame on the MakeHuman male, over the last 2 s of a 10 s drape: at
 /// most 8 of 16,970 particles of the trousers moved, 9 of 8,662 of the two-panel skirt, 11 of
 /// 21,872 of pants-long, at up to 0.57 m/s (a bound of 0.05 % and 0.2 m/s kept six of the nine

@@ -23,8 +23,9 @@
 //!      couplings the factor holds 0.49 M entries instead of 1.09 M on the default t-shirt, so
 //!      a solve reads half the memory (measured: 2.5 ms against 5-7 ms, loaded machine; strain
 //!      at rest unchanged or lower). Bend springs whose stiffness is at least
-//!      [`BEND_IN_MATRIX_RATIO`] times the stretch springs' go in after all. Solving for the change `Δ = x_new − x` means single
-//!      precision loses digits of the change only, never of the position;
+//!      [`BEND_IN_MATRIX_RATIO`] times the stretch springs' go in after all. Solving for the
+//!      change `Δ = x_new − x` means single precision loses digits of the change only, never of
+//!      the position;
 //!    - Chebyshev acceleration of the iterates (Wang 2015) and an early exit once the largest
 //!      change of an iteration is under [`TOLERANCE_M`];
 //! 3. `v = (x − P') / h`, `P = x`;
@@ -50,8 +51,8 @@ use rayon::prelude::*;
 pub const TOLERANCE_M: f32 = 1e-4;
 /// Spectral radius estimate of the local-global iteration used by the Chebyshev weights.
 /// Measured (BENCHMARKS.md, *Projective Dynamics, fourth pass*): at 0.9, two steps a frame
-/// over-relax the crumpled regions (a trouser crotch), about 120 particles keep moving at up
-/// to 0.36 m/s and the drape never rests; at 0.8 about 6 do.
+/// over-relax the crumpled regions (on the trousers, mostly free particles at the crotch), about
+/// 110 particles keep moving at up to 0.37 m/s and the drape never rests; at 0.8 about 6 do.
 pub const CHEBYSHEV_RHO: f64 = 0.8;
 /// Pinned particles get their mass multiplied by this in the matrix (they stay put).
 const PIN_MASS_FACTOR: f64 = 1e6;
