@@ -8,7 +8,7 @@ use crate::body::shapes::{merged, thin_box, uv_sphere, x_cylinder};
 use crate::cloth::{sheet::sheet_cloth, Cloth};
 use crate::mesh::exact::ExactBody;
 use crate::mesh::{Aabb, TriMesh};
-use crate::params::{CollisionMode, SimParams};
+use crate::params::{CollisionMode, Integrator, SimParams};
 use crate::report::measure;
 use crate::sim::Simulation;
 use glam::Vec3;
@@ -62,6 +62,8 @@ pub struct CaseResult {
 pub struct StressReport {
     /// Quick (CI) or full suite.
     pub quick: bool,
+    /// The integrator every case ran under (each case's own parameters otherwise).
+    pub integrator: Integrator,
     /// Cases run.
     pub cases: usize,
     /// Cases that passed.
@@ -678,8 +680,16 @@ fn run_case_inner(case: &Case) -> (bool, Worst, String) {
     };
     let mut ok = true;
     // cloth that starts inside is pushed out at once, which stores elastic energy by design:
-    // energy is judged from the state 10 frames in
-    let reference_frame = if case.start == Start::Inside { 10 } else { 0 };
+    // energy is judged from the state 10 frames in, or 10 frames after the integrator's
+    // start-up phase (Projective Dynamics pushes the sheet out in its placement steps; in the
+    // three frames after the switch to its large steps the 272 m g r that the sheet holds in
+    // the springs the sphere keeps torn move by 0.3 %, which read as a growth of 0.94)
+    const SETTLE_FRAMES: u32 = 10;
+    let mut reference_frame = if case.start == Start::Inside {
+        SETTLE_FRAMES
+    } else {
+        0
+    };
     // the thin axis of a plate, the travel axis otherwise
     let axis = if case.v0.z != 0.0 { 2 } else { 1 };
     let margin = 0.01f32.min(0.1 * bbox.size().max_element());
@@ -710,6 +720,9 @@ fn run_case_inner(case: &Case) -> (bool, Worst, String) {
         }
         worst.max_speed_m_per_s = worst.max_speed_m_per_s.max(sim.cloth.max_speed() as f64);
         let e = energy(&sim.cloth, &p);
+        if case.start == Start::Inside && sim.integrator().starting_up() {
+            reference_frame = reference_frame.max(frame + 1 + SETTLE_FRAMES);
+        }
         if frame + 1 == reference_frame {
             e0 = e;
         }
@@ -862,10 +875,10 @@ fn zero_area_pattern_case() -> CaseResult {
 /// A garment draped on the bundled mannequin for `steps` integration steps: no NaN, bounded
 /// energy (no rise above the start by more than 2 % of `m g h/2`), and no drift through the
 /// body (no particle inside it at any check after the first simulated second).
-fn soak_case(steps: u64, spacing_m: f32) -> CaseResult {
+fn soak_case(steps: u64, spacing_m: f32, integrator: Integrator) -> CaseResult {
     let t0 = Instant::now();
     let name = soak_name(steps, spacing_m);
-    let r = std::panic::catch_unwind(|| soak_inner(steps, spacing_m));
+    let r = std::panic::catch_unwind(|| soak_inner(steps, spacing_m, integrator));
     let (passed, worst, note) = match r {
         Ok(Ok(x)) => x,
         Ok(Err(e)) => (false, Worst::default(), format!("setup failed: {e}")),
@@ -881,9 +894,14 @@ fn soak_case(steps: u64, spacing_m: f32) -> CaseResult {
     }
 }
 
-fn soak_inner(steps: u64, spacing_m: f32) -> anyhow::Result<(bool, Worst, String)> {
+fn soak_inner(
+    steps: u64,
+    spacing_m: f32,
+    integrator: Integrator,
+) -> anyhow::Result<(bool, Worst, String)> {
     let root = crate::scene::data_root();
     let p = SimParams {
+        integrator,
         particle_spacing_m: spacing_m,
         // every one of the steps must really be integrated: no sleeping (a cloth at rest would
         // take no steps and the soak would never reach its count)
@@ -998,23 +1016,26 @@ fn soak_name(steps: u64, spacing_m: f32) -> String {
 }
 
 /// Runs the suite; `quick` uses 400-particle sheets for 60 frames, no 8192 map and a
-/// 10,000-step soak (for CI); the full suite uses 1,600 particles for 180 frames and soaks for
-/// 100,000 steps. `filter` keeps cases whose name contains
+/// 10,000-step soak (for CI); the full suite uses 900-particle sheets for 120 frames and soaks
+/// for 100,000 steps. `filter` keeps cases whose name contains
 /// it (empty: all). `progress` is called with each case's result as it finishes.
 pub fn run_suite_filtered(
     quick: bool,
     filter: &str,
     progress: impl FnMut(&CaseResult),
 ) -> StressReport {
-    run_suite_sharded(quick, filter, (0, 1), progress)
+    let integrator = SimParams::default().integrator;
+    run_suite_sharded(quick, filter, (0, 1), integrator, progress)
 }
 
 /// [`run_suite_filtered`] restricted to shard `k` of `n` (case index modulo `n`), so that
-/// several processes can share the full suite; `(0, 1)` runs everything.
+/// several processes can share the full suite (`(0, 1)` runs everything), with every case
+/// (the soak too) run under `integrator` instead of the default one.
 pub fn run_suite_sharded(
     quick: bool,
     filter: &str,
     (k, n): (usize, usize),
+    integrator: Integrator,
     mut progress: impl FnMut(&CaseResult),
 ) -> StressReport {
     let t0 = Instant::now();
@@ -1026,10 +1047,11 @@ pub fn run_suite_sharded(
         index += 1;
         take
     };
-    for case in cases(quick) {
+    for mut case in cases(quick) {
         if !mine(&case.name) {
             continue;
         }
+        case.params.integrator = integrator;
         let r = run_case(&case);
         progress(&r);
         results.push(r);
@@ -1041,7 +1063,7 @@ pub fn run_suite_sharded(
     }
     let (steps, spacing) = soak_setup(quick);
     if mine(&soak_name(steps, spacing)) {
-        let r = soak_case(steps, spacing);
+        let r = soak_case(steps, spacing, integrator);
         progress(&r);
         results.push(r);
     }
@@ -1065,6 +1087,7 @@ pub fn run_suite_sharded(
     }
     StressReport {
         quick,
+        integrator,
         cases: results.len(),
         passed,
         failed: results.len() - passed,

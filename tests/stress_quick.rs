@@ -7,7 +7,8 @@
 //! tunnelling, inside and degenerate case); the whole quick suite is `tryon stress --quick`
 //! (release, also in CI).
 
-use tryon::stress::{case_names, run_suite_filtered};
+use tryon::params::Integrator;
+use tryon::stress::{case_names, run_suite_filtered, run_suite_sharded};
 
 /// Name fragments of the cases the debug-build test runs.
 const STRESS_SUBSET: &[&str] = &[
@@ -76,4 +77,19 @@ fn discrete_mode_tunnels_through_the_thin_plate_where_continuous_does_not() {
     };
     assert!(by("discrete") > 0);
     assert_eq!(by("continuous"), 0);
+}
+
+#[test]
+fn projective_dynamics_passes_the_long_frame_and_inside_start_cases() {
+    // under PD a 0.1 s frame at two steps stored 0.63 m g r of elastic energy in springs its
+    // three iterations left under-resolved; the stiffness bound gives it more steps. Cloth that
+    // starts inside is judged from 10 frames after PD's placement phase (its switch to large
+    // steps moves the energy held in the springs the sphere keeps torn)
+    for frag in ["frame_dt_s=0.1", "starts_inside"] {
+        let r = run_suite_sharded(true, frag, (0, 1), Integrator::Pd, |_| {});
+        assert_eq!(r.cases, 1, "{frag}");
+        assert_eq!(r.integrator, Integrator::Pd);
+        let c = &r.results[0];
+        assert!(c.passed, "{}: {}", c.name, c.note);
+    }
 }

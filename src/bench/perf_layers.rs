@@ -69,6 +69,10 @@ impl BodyCollider for Matched<'_> {
     fn floor_y_m(&self) -> Option<f32> {
         self.layered.floor_y_m()
     }
+
+    fn size_m(&self) -> Option<f32> {
+        self.layered.size_m()
+    }
 }
 
 /// Drapes the bundled t-shirt on the bundled mannequin (the figure) and, where

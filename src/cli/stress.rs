@@ -21,6 +21,9 @@ pub struct StressArgs {
     /// processes.
     #[arg(long, default_value = "0/1", value_parser = parse_shard)]
     shard: (usize, usize),
+    /// Run every case under this integrator (explicit, xpbd or pd) instead of the default.
+    #[arg(long)]
+    integrator: Option<String>,
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
@@ -63,8 +66,15 @@ pub fn run(a: StressArgs) -> anyhow::Result<()> {
         "{:<4} {:<40} {:>9} {:>8} {:>8} {:>6} {:>5} {:>5} {:>7}  note",
         "", "case", "E growth", "pen mm", "v m/s", "steps", "recov", "tunnl", "wall s"
     );
-    let r =
-        tryon::stress::run_suite_sharded(a.quick, &a.filter, a.shard, |c| eprintln!("{}", row(c)));
+    let integrator = match &a.integrator {
+        Some(s) => s
+            .parse::<tryon::params::Integrator>()
+            .map_err(|e| anyhow::anyhow!("--integrator: {e}"))?,
+        None => tryon::params::SimParams::default().integrator,
+    };
+    let r = tryon::stress::run_suite_sharded(a.quick, &a.filter, a.shard, integrator, |c| {
+        eprintln!("{}", row(c))
+    });
     let json = serde_json::to_string_pretty(&r)?;
     match report_out {
         Some(out) => out.write(json.as_bytes())?,
@@ -72,8 +82,9 @@ pub fn run(a: StressArgs) -> anyhow::Result<()> {
     }
     let w = &r.worst;
     eprintln!(
-        "stress ({}): {} of {} cases passed in {:.1} s; worst energy growth {:.4} m g r, penetration {:.2} mm, speed {:.1} m/s, {} substeps/frame, {} guard recoveries (at most {} halvings), {} particles tunnelled in continuous mode",
+        "stress ({}, {}): {} of {} cases passed in {:.1} s; worst energy growth {:.4} m g r, penetration {:.2} mm, speed {:.1} m/s, {} substeps/frame, {} guard recoveries (at most {} halvings), {} particles tunnelled in continuous mode",
         if r.quick { "quick" } else { "full" },
+        r.integrator.name(),
         r.passed, r.cases, r.wall_s, w.energy_growth, w.max_penetration_mm, w.max_speed_m_per_s,
         w.substeps, w.recoveries, w.max_halvings, w.tunnelled
     );

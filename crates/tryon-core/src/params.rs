@@ -162,7 +162,10 @@ pub struct SimParams {
     /// about a quarter of the default t-shirt's frame, against the real-time floors the explicit
     /// drape already misses; BENCHMARKS.md, *Cloth self-collision*).
     pub self_thickness_m: f32,
-    /// Projective Dynamics steps per frame; only read when `integrator` is PD. Default: 2.
+    /// Projective Dynamics steps per frame; only read when `integrator` is PD. More are taken
+    /// while a garment is being placed and where a step would pass the stiffness bound
+    /// (`cloth::pd::stiffness_steps`: light or stiff cloth, long frames, tiny bodies).
+    /// Default: 2.
     pub pd_substeps: u32,
     /// Projective Dynamics local-global iterations per step at most (fewer once the iterate
     /// stops moving); only read when `integrator` is PD. Default: 3.
@@ -639,7 +642,7 @@ pub static SPECS: &[ParamSpec] = &[
         false,
         Time,
         "Projective Dynamics implicit-Euler steps per frame (PD integrator only; more while a \
-         garment is being placed)."
+         garment is being placed, and for light or stiff cloth, long frames or tiny bodies)."
     ),
     spec_u32!(
         pd_iterations,

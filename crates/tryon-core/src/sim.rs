@@ -169,6 +169,12 @@ pub trait BodyCollider: Sync {
 
     /// Height of the floor under the body (its lowest point), metres, if it has one.
     fn floor_y_m(&self) -> Option<f32>;
+
+    /// The body's size, the largest extent of its box, metres, if it has one (a large-step
+    /// integrator takes smaller steps on a small body: `cloth::pd::stiffness_steps`).
+    fn size_m(&self) -> Option<f32> {
+        None
+    }
 }
 
 impl BodyCollider for BodyMaps {
@@ -183,6 +189,10 @@ impl BodyCollider for BodyMaps {
     fn floor_y_m(&self) -> Option<f32> {
         // the maps' box bounds the ε-offset body
         Some(self.frame.center.y - 0.5 * self.frame.size.y)
+    }
+
+    fn size_m(&self) -> Option<f32> {
+        Some(self.frame.size.max_element())
     }
 }
 
@@ -342,7 +352,9 @@ impl Pipeline {
         let t = Instant::now();
         self.integrator.begin_frame(&st.cloth, p, asleep, st.time_s);
         fs.stages.integrate_ms += ms_since(t);
-        let (substeps, h) = self.integrator.schedule(p, &self.plan, halvings);
+        let (substeps, h) = self
+            .integrator
+            .schedule(p, &self.plan, body.size_m(), halvings);
         fs.substeps = substeps;
         fs.dt_s = h;
         let floor = if p.ground { body.floor_y_m() } else { None };

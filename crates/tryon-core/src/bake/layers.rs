@@ -591,6 +591,10 @@ impl crate::sim::BodyCollider for LayeredMaps {
     fn floor_y_m(&self) -> Option<f32> {
         self.slabs[0].floor_y_m()
     }
+
+    fn size_m(&self) -> Option<f32> {
+        self.slabs[0].size_m()
+    }
 }
 
 #[cfg(test)]

@@ -3,7 +3,8 @@
 //! substeps a frame on the default t-shirt and XPBD 20 (issue "Drape in real time").
 //!
 //! Each frame is split into `n` steps of `h = frame_dt_s / n` (`pd_substeps`, or more while a
-//! garment is being placed: [`placing`]). One step:
+//! garment is being placed, [`placing`], and where light or stiff cloth, a long frame or a small
+//! body needs them, [`stiffness_steps`]). One step:
 //!
 //! 1. prediction: `v ← v / (1 + h·drag)`, `P' = P`, `y = P + h v + h² g·ease` (pinned: `y = P`);
 //! 2. up to `pd_iterations` local-global iterations on the implicit-Euler energy
@@ -91,6 +92,46 @@ pub const BEND_IN_MATRIX_RATIO: f32 = 0.1;
 /// True when `p`'s bend springs go into the system matrix ([`BEND_IN_MATRIX_RATIO`]).
 pub fn bend_in_matrix(p: &SimParams) -> bool {
     p.bend_stiffness_n_per_m >= BEND_IN_MATRIX_RATIO * p.stretch_stiffness_n_per_m
+}
+
+/// Largest stiffness ratio `k h² / m` one step may take on a body of at least
+/// [`STIFFNESS_REFERENCE_BODY_M`]: `k` the stiffer of the stretch and bend springs, newtons per
+/// metre, `h` the step, seconds, `m` the median particle mass, kg ([`stiffness_steps`]; a smaller
+/// body scales it down). A few local-global iterations resolve a spring only so far past the
+/// inertia term `m / h²`, and the springs they leave under-resolved store elastic energy that
+/// the drape never gives back. Measured (BENCHMARKS.md, *A stiffness bound on the step*,
+/// stress cases under PD at 2 × 3): `density=0.01` (ratio 628 at two steps), `frame_dt_s=0.1`
+/// (1507) and `all_sliders_max` (1192) gained 0.33-1.31 of `m g r` in energy and passed at
+/// four or five steps. Every bundled and shared garment's mesh sits at 498-505 at two steps,
+/// so on a human-sized body this value leaves their schedule as it was.
+pub const MAX_STIFFNESS_RATIO: f64 = 510.0;
+
+/// Body size (the largest extent of its box, metres) from which on the stiffness bound is
+/// [`MAX_STIFFNESS_RATIO`]; on a smaller body of size `L` it is that times `L` over this. The
+/// motion's own time scale, `sqrt(L / g)`, shrinks with the body, and with it the step that
+/// resolves it: the energy an under-resolved spring stores does not shrink with the body, but
+/// the body's potential energy `m g L` does. Measured (BENCHMARKS.md, *A stiffness bound on the
+/// step*): on the 1 cm stress bodies PD at 16-18 steps a frame (ratio 480-750) wrapped the
+/// whole sheet around the body and stored 10-29 `m g r`; 64 steps (ratio 38-47) passed. 1.5 m
+/// is below the MakeHuman bodies and the bundled mannequin, so their garments keep two steps.
+pub const STIFFNESS_REFERENCE_BODY_M: f64 = 1.5;
+
+/// Steps a frame of `p.frame_dt_s` needs so that each keeps `k h² / m` within the stiffness
+/// bound ([`MAX_STIFFNESS_RATIO`], scaled down on a body smaller than
+/// [`STIFFNESS_REFERENCE_BODY_M`]; `body_size_m` `None`: not scaled), for a cloth of median
+/// particle mass `median_mass_kg`: at least 1, at most `step::MAX_SUBSTEPS`.
+pub fn stiffness_steps(p: &SimParams, median_mass_kg: f32, body_size_m: Option<f32>) -> u32 {
+    let k = p.stretch_stiffness_n_per_m.max(p.bend_stiffness_n_per_m) as f64;
+    let m = median_mass_kg as f64;
+    if !(k > 0.0 && m > 0.0 && k.is_finite()) {
+        return 1;
+    }
+    let scale = body_size_m
+        .filter(|l| l.is_finite() && *l > 0.0)
+        .map_or(1.0, |l| (l as f64 / STIFFNESS_REFERENCE_BODY_M).min(1.0));
+    // k (T / n)² / m <= R  <=>  n >= T sqrt(k / (R m))
+    let n = p.frame_dt_s as f64 * (k / (MAX_STIFFNESS_RATIO * scale * m)).sqrt();
+    (n.ceil().min(super::step::MAX_SUBSTEPS as f64) as u32).max(1)
 }
 
 /// Constraints per parallel task of the local step.
@@ -480,9 +521,9 @@ pub fn placing(cloth: &Cloth, t_s: f64) -> bool {
     t_s < PLACEMENT_MAX_S && torn_fraction(cloth) > PLACEMENT_TORN_FRACTION
 }
 
-/// Steps per frame and local-global iterations per step under `p` (before the divergence
-/// guard's halvings): `pd_substeps` × `pd_iterations`, or the placement phase's
-/// [`PLACEMENT_STEPS`] × 1 while `placing`.
+/// Steps per frame and local-global iterations per step under `p` (before the stiffness bound,
+/// [`stiffness_steps`], and the divergence guard's halvings): `pd_substeps` × `pd_iterations`,
+/// or the placement phase's [`PLACEMENT_STEPS`] × 1 while `placing`.
 pub fn steps_and_iterations(p: &SimParams, placing: bool) -> (u32, u32) {
     if placing {
         (PLACEMENT_STEPS.max(p.pd_substeps), 1)
@@ -595,6 +636,54 @@ mod tests {
         );
         // an unclamped seam (stiffness × gap under f_max) would have moved 40x farther
         assert!(moved < 0.1 * p.seam_stiffness_n_per_m * 0.5 * p.frame_dt_s.powi(2) / 0.001);
+    }
+
+    #[test]
+    fn the_stiffness_bound_adds_steps_only_past_its_ratio() {
+        let p = SimParams::default();
+        let ratio = |m: f32, n: u32| {
+            let k = p.stretch_stiffness_n_per_m.max(p.bend_stiffness_n_per_m) as f64;
+            k * (p.frame_dt_s as f64 / n as f64).powi(2) / m as f64
+        };
+        // a garment-like particle (ratio 500 at two steps) on a human body keeps two steps
+        let m_garment = (ratio(1.0, 2) / 500.0) as f32;
+        let human = Some(1.8);
+        assert_eq!(stiffness_steps(&p, m_garment, human), 2);
+        assert_eq!(stiffness_steps(&p, m_garment, None), 2);
+        // a hundredth of the mass: ten times the steps, and the ratio is kept at every count
+        for m in [m_garment / 100.0, m_garment / 3.0, 1e-9] {
+            let n = stiffness_steps(&p, m, human);
+            assert!(
+                ratio(m, n) <= MAX_STIFFNESS_RATIO + 1e-6,
+                "{m} kg: {n} steps"
+            );
+            assert!(
+                n == 1 || ratio(m, n - 1) > MAX_STIFFNESS_RATIO,
+                "{m} kg: {n} steps"
+            );
+        }
+        assert_eq!(stiffness_steps(&p, m_garment / 100.0, human), 20);
+        // a body a hundredth of the reference size: the ratio allowed is a hundredth
+        let tiny = Some((STIFFNESS_REFERENCE_BODY_M / 100.0) as f32);
+        assert_eq!(stiffness_steps(&p, m_garment, tiny), 20);
+        // a stiffer bend spring counts as well
+        let stiff_bend = SimParams {
+            bend_stiffness_n_per_m: 6000.0,
+            ..p.clone()
+        };
+        assert_eq!(stiffness_steps(&stiff_bend, m_garment, human), 20);
+        // no mass or no stiffness: no bound; absurd values stay within the step cap
+        assert_eq!(stiffness_steps(&p, 0.0, human), 1);
+        let soft = SimParams {
+            stretch_stiffness_n_per_m: 0.0,
+            bend_stiffness_n_per_m: 0.0,
+            ..p.clone()
+        };
+        assert_eq!(stiffness_steps(&soft, m_garment, tiny), 1);
+        assert_eq!(
+            stiffness_steps(&p, f32::MIN_POSITIVE, human),
+            super::super::step::MAX_SUBSTEPS
+        );
     }
 
     #[test]

@@ -29,6 +29,9 @@ pub struct StepPlan {
     pub bend_c: Vec<f32>,
     /// The springs packed for the optimised solver (built for the cloth the plan was made for).
     pub layout: ForceLayout,
+    /// Median particle mass, kg (0 for an empty cloth): the large-step integrator's bound
+    /// (`pd::stiffness_steps`) reads it.
+    pub median_mass_kg: f32,
 }
 
 /// Most substeps a frame may take; parameters are range-checked so this is never reached by a
@@ -197,7 +200,15 @@ pub fn stable_step(cloth: &Cloth, p: &SimParams) -> StepPlan {
         .min(p.max_step_s as f64)
         .max(1e-9);
     let substeps = ((p.frame_dt_s as f64 / h).ceil() as u32).clamp(1, MAX_SUBSTEPS);
+    let mut masses = cloth.mass.clone();
+    let median_mass_kg = if masses.is_empty() {
+        0.0
+    } else {
+        let mid = masses.len() / 2;
+        *masses.select_nth_unstable_by(mid, f32::total_cmp).1
+    };
     StepPlan {
+        median_mass_kg,
         dt_s: p.frame_dt_s / substeps as f32,
         substeps,
         bound_s: bound.min(f32::MAX as f64) as f32,

@@ -492,8 +492,18 @@ mod tests {
             ..SimParams::default()
         };
         let maps = bake_cpu(&body, p.epsilon_m, p.map_size).expect("bake");
-        let cloth = sheet_cloth(&body.aabb(), 900, &p);
+        // PD's stiffness bound (`pd::stiffness_steps`) plans its steps from the masses the
+        // cloth is planned with: planned 10⁵ times heavier, it allows one 0.1 s step a frame
+        // for 100 kN/m springs; the masses are then cut back behind the planner's back
+        const HEAVY: f32 = 1e5;
+        let heavy = SimParams {
+            density_kg_per_m2: p.density_kg_per_m2 * HEAVY,
+            ..p.clone()
+        };
+        let cloth = sheet_cloth(&body.aabb(), 900, &heavy);
         let mut sim = Simulation::new(cloth, maps, p);
+        sim.plan(); // planned now, from the heavy cloth
+        sim.cloth.mass.iter_mut().for_each(|m| *m /= HEAVY);
         for _ in 0..40 {
             sim.step_frame();
         }

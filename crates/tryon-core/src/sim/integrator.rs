@@ -34,8 +34,15 @@ pub trait Integrator: Send {
     fn kind(&self) -> IntegratorKind;
 
     /// Steps this frame takes and their length in seconds, with the guard's `halvings`
-    /// (each doubles the steps) applied.
-    fn schedule(&self, p: &SimParams, plan: &StepPlan, halvings: u32) -> (u32, f32);
+    /// (each doubles the steps) applied; `body_size_m` is the collider's
+    /// ([`crate::sim::BodyCollider::size_m`]).
+    fn schedule(
+        &self,
+        p: &SimParams,
+        plan: &StepPlan,
+        body_size_m: Option<f32>,
+        halvings: u32,
+    ) -> (u32, f32);
 
     /// Called once a frame before [`Integrator::schedule`] and the steps, with the frame's
     /// start time: caches that depend on the pinned/sleeping sets or the topology, and any
@@ -57,6 +64,12 @@ pub trait Integrator: Send {
     /// True when the last step left every particle's net force in `cloth.force`; otherwise the
     /// sleep stage gathers it itself.
     fn gathers_forces(&self) -> bool {
+        false
+    }
+
+    /// True while the frames are a start-up phase with a schedule of their own (Projective
+    /// Dynamics' placement steps), as decided at the last [`Integrator::begin_frame`].
+    fn starting_up(&self) -> bool {
         false
     }
 }
@@ -87,7 +100,13 @@ impl Integrator for ExplicitEuler {
         IntegratorKind::ExplicitEuler
     }
 
-    fn schedule(&self, p: &SimParams, plan: &StepPlan, halvings: u32) -> (u32, f32) {
+    fn schedule(
+        &self,
+        p: &SimParams,
+        plan: &StepPlan,
+        _: Option<f32>,
+        halvings: u32,
+    ) -> (u32, f32) {
         let n = halved(plan.substeps, halvings);
         let factor = 1u64 << halvings.min(16);
         if n as u64 == plan.substeps as u64 * factor {
@@ -132,7 +151,7 @@ impl Integrator for Xpbd {
         IntegratorKind::Xpbd
     }
 
-    fn schedule(&self, p: &SimParams, _plan: &StepPlan, halvings: u32) -> (u32, f32) {
+    fn schedule(&self, p: &SimParams, _: &StepPlan, _: Option<f32>, halvings: u32) -> (u32, f32) {
         let n = halved(p.xpbd_substeps, halvings);
         (n, p.frame_dt_s / n as f32)
     }
@@ -217,9 +236,22 @@ impl Integrator for Pd {
         self.solvers.retain(|s| s.fits_topology(topology));
     }
 
-    fn schedule(&self, p: &SimParams, _plan: &StepPlan, halvings: u32) -> (u32, f32) {
-        let n = halved(pd::steps_and_iterations(p, self.placing).0, halvings);
+    fn schedule(
+        &self,
+        p: &SimParams,
+        plan: &StepPlan,
+        body_size_m: Option<f32>,
+        halvings: u32,
+    ) -> (u32, f32) {
+        let steps = pd::steps_and_iterations(p, self.placing)
+            .0
+            .max(pd::stiffness_steps(p, plan.median_mass_kg, body_size_m));
+        let n = halved(steps, halvings);
         (n, p.frame_dt_s / n as f32)
+    }
+
+    fn starting_up(&self) -> bool {
+        self.placing
     }
 
     fn step(&mut self, s: StepInput<'_>) -> u32 {
