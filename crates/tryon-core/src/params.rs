@@ -157,11 +157,10 @@ pub struct SimParams {
     /// A floor at the body's lowest point (its ε-offset soles) that the cloth collides with,
     /// with the same friction and restitution. Default: true.
     pub ground: bool,
-    /// Cloth self-collision: particles keep this far from the cloth's own triangles, and edges
-    /// from its other edges, metres; 0 turns self-collision off (`cloth::self_collision`).
-    /// Default: 0 (off: at 3 mm it costs about a third of the default t-shirt's frame, against
-    /// the real-time floors the explicit drape already misses; BENCHMARKS.md, *Edge–edge
-    /// proximity in self-collision*).
+    /// Cloth self-collision: particles keep this far from the cloth's own triangles, metres;
+    /// 0 turns self-collision off (`cloth::self_collision`). Default: 0 (off: at 3 mm it costs
+    /// about a quarter of the default t-shirt's frame, against the real-time floors the explicit
+    /// drape already misses; BENCHMARKS.md, *Cloth self-collision*).
     pub self_thickness_m: f32,
     /// Projective Dynamics steps per frame; only read when `integrator` is PD. More are taken
     /// while a garment is being placed and where a step would pass the stiffness bound
@@ -438,8 +437,8 @@ pub static SPECS: &[ParamSpec] = &[
         (1000.0, "mm"),
         Collision,
         "Cloth self-collision: particles keep this far from the cloth's own triangles (not the \
-         ones they belong to), and edges from its other edges; 0 (the default) turns \
-         self-collision off. At 3 mm it costs about a third of the default t-shirt's frame. 3 mm suits 1 cm spacing; the thickness kept is at \
+         ones they belong to); 0 (the default) turns self-collision off. At 3 mm it costs about a \
+         quarter of the default t-shirt's frame. 3 mm suits 1 cm spacing; the thickness kept is at \
          most half the cloth's mean edge length (a larger one pushes the resting cloth apart)."
     ),
     spec!(

@@ -113,7 +113,9 @@ pub const MAX_STIFFNESS_RATIO: f64 = 510.0;
 /// the body's potential energy `m g L` does. Measured (BENCHMARKS.md, *A stiffness bound on the
 /// step*): on the 1 cm stress bodies PD at 16-18 steps a frame (ratio 480-750) wrapped the
 /// whole sheet around the body and stored 10-29 `m g r`; 64 steps (ratio 38-47) passed. 1.5 m
-/// is below the MakeHuman bodies and the bundled mannequin, so their garments keep two steps.
+/// is below every human body we use (`tryon inspect`: MakeHuman 1.59 and 1.73 m tall, the
+/// mannequin 1.72 m, CesiumMan 1.51 m; the collider's box is 2 ε = 1 cm taller), so their
+/// garments keep two steps.
 pub const STIFFNESS_REFERENCE_BODY_M: f64 = 1.5;
 
 /// Steps a frame of `p.frame_dt_s` needs so that each keeps `k h² / m` within the stiffness

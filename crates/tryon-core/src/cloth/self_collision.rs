@@ -29,11 +29,7 @@
 //! itself, so the pass does no work until it folds. Panels whose boxes cannot meet never share a
 //! grid cell. Topological neighbours are excluded: a particle never collides with a triangle it
 //! is a corner of, nor with one whose corner is its seam partner (welded pairs are one
-//! particle). Edge–edge proximity ([`edges`]) is tested in the frame's last, full pass: two
-//! non-adjacent mesh edges closer than the thickness, or that passed through each other since
-//! their anchors, are pushed apart at their closest points with the same response.
-
-mod edges;
+//! particle). Edge–edge proximity is not tested.
 
 use super::Cloth;
 use crate::params::SimParams;
@@ -54,10 +50,8 @@ pub const FLAT_CONE_COS: f32 = 0.5;
 /// What one self-collision pass did.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SelfPassStats {
-    /// Contacts resolved, particle–triangle and edge–edge.
+    /// Particle–triangle contacts resolved.
     pub contacts: usize,
-    /// Of those, edge–edge contacts (full passes only).
-    pub edge_contacts: usize,
     /// Particles tested against every triangle: all awake ones in a full pass, the fast ones in
     /// a partial pass (the others meet only the retested triangles).
     pub tested: usize,
@@ -346,37 +340,14 @@ fn closest_barycentric(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> [f32; 3] {
     [1.0 - v - w, v, w]
 }
 
-/// A contact found by the parallel search, between a point of the cloth and a point of another
-/// part of it, each a weighted sum of particles: `Σ w_k x_k` over `points` is the first point
-/// minus the second (weights positive on the first side, negative on the other: a particle and
-/// a triangle's barycentric point, or two edges' closest points), so its dot product with
-/// `normal` is the gap the pair must keep open.
+/// A particle–triangle contact found by the parallel search.
 #[derive(Debug, Clone, Copy)]
 struct Contact {
-    points: [u32; 4],
-    weights: [f32; 4],
-    /// Unit normal pointing to the side the first point must stay on.
+    particle: u32,
+    tri: [u32; 3],
+    bary: [f32; 3],
+    /// Unit normal pointing to the side the particle must stay on.
     normal: Vec3,
-}
-
-impl Contact {
-    /// Particle `i` and the point of triangle `tri` at barycentric weights `bary`.
-    fn vertex_triangle(i: u32, tri: [u32; 3], bary: [f32; 3], normal: Vec3) -> Contact {
-        Contact {
-            points: [i, tri[0], tri[1], tri[2]],
-            weights: [1.0, -bary[0], -bary[1], -bary[2]],
-            normal,
-        }
-    }
-
-    /// `Σ w_k v_k` of per-particle values `v`.
-    fn combine(&self, v: &[Vec3]) -> Vec3 {
-        self.points
-            .iter()
-            .zip(&self.weights)
-            .map(|(&k, &w)| w * v[k as usize])
-            .sum()
-    }
 }
 
 /// True when the cloth's triangle normals all lie within [`FLAT_CONE_COS`] of their
@@ -436,10 +407,6 @@ pub struct SelfCollision {
     fast: Vec<bool>,
     /// Scratch: the triangles a partial pass retests against every particle.
     retested: Vec<bool>,
-    /// The mesh edges as degenerate triangles (`edges::edge_triangles`), at the last topology
-    /// change, and the grid of their boxes a full pass builds.
-    edges: Vec<[u32; 3]>,
-    edge_grid: TriangleGrid,
 }
 
 /// The whole cloth's grid of a partial pass is built at the last full pass with boxes grown by
@@ -463,7 +430,6 @@ impl SelfCollision {
             self.topology = topo;
             self.classes = seam_classes(cloth.pos.len(), &cloth.seams);
             self.mean_edge_m = cloth.mean_stretch_rest_m().unwrap_or(0.0);
-            self.edges = edges::edge_triangles(cloth);
             self.drift_m = Vec3::ZERO;
             self.built.clear();
         }
@@ -584,7 +550,15 @@ impl SelfCollision {
         });
         self.retest
             .build_some(&self.cur, &self.anchor, tris, ids.as_deref(), th, cell);
-        let near = self.near(th, &cloth.pos, tris);
+        let near = Near {
+            th,
+            classes: &self.classes,
+            pos: &cloth.pos,
+            cur: &self.cur,
+            anchor: &self.anchor,
+            tris,
+            motion: &self.motion,
+        };
         let (grid, retest, retested, fast) = (&self.grid, &self.retest, &self.retested, &self.fast);
         let awake: Vec<u32> = (0..n as u32).filter(|&i| !skip[i as usize]).collect();
         stats.tested = if full {
@@ -616,21 +590,6 @@ impl SelfCollision {
                 stats.contacts += 1;
             }
         }
-        if last && !self.edges.is_empty() {
-            // the edges where the particle–triangle contacts left them
-            let mut grid = std::mem::take(&mut self.edge_grid);
-            let found = {
-                let near = self.near(th, &cloth.pos, &[]);
-                edges::edge_contacts(&near, &self.edges, &mut grid, skip, cell)
-            };
-            self.edge_grid = grid;
-            for c in &found {
-                if resolve(cloth, skip, p, th, c) {
-                    stats.contacts += 1;
-                    stats.edge_contacts += 1;
-                }
-            }
-        }
         if full {
             self.reset_anchors(cloth, None);
             // the whole cloth's grid for the partial passes to come, here
@@ -649,20 +608,6 @@ impl SelfCollision {
             self.fast = fast;
         }
         stats
-    }
-
-    /// What a pass's candidate tests read: the cloth at `pos` (its triangles `tris`), with this
-    /// stage's anchors, motions and seam classes, at thickness `th`.
-    fn near<'a>(&'a self, th: f32, pos: &'a [Vec3], tris: &'a [[u32; 3]]) -> Near<'a> {
-        Near {
-            th,
-            classes: &self.classes,
-            pos,
-            cur: &self.cur,
-            anchor: &self.anchor,
-            tris,
-            motion: &self.motion,
-        }
     }
 
     /// Moves the anchors of the particles in `only` (all when `None`) to where they are now.
@@ -732,37 +677,48 @@ impl Near<'_> {
                 .iter()
                 .map(|&v| self.motion[v as usize])
                 .fold(0.0, f32::max);
-        (gap < self.th && (dist < self.th || -gap < reach))
-            .then(|| Contact::vertex_triangle(i, tri, w, normal))
+        (gap < self.th && (dist < self.th || -gap < reach)).then_some(Contact {
+            particle: i,
+            tri,
+            bary: w,
+            normal,
+        })
     }
 }
 
 /// Position correction and velocity filter of one contact; false when it needed none.
 fn resolve(cloth: &mut Cloth, skip: &[bool], p: &SimParams, th: f32, c: &Contact) -> bool {
-    let inv = c.points.map(|k| {
+    let inv = |k: u32| {
         if skip[k as usize] {
             0.0
         } else {
             1.0 / cloth.mass[k as usize].max(1e-12)
         }
-    });
-    let w = c.weights;
-    let denom: f32 = (0..4).map(|k| w[k] * w[k] * inv[k]).sum();
+    };
+    let i = c.particle;
+    let wi = inv(i);
+    let wt = c.tri.map(inv);
+    let b = c.bary;
+    let denom = wi + b[0] * b[0] * wt[0] + b[1] * b[1] * wt[1] + b[2] * b[2] * wt[2];
     if denom <= 0.0 {
         return false;
     }
     let n = c.normal;
-    let gap = c.combine(&cloth.pos).dot(n);
+    let at = |v: &[Vec3]| {
+        b[0] * v[c.tri[0] as usize] + b[1] * v[c.tri[1] as usize] + b[2] * v[c.tri[2] as usize]
+    };
+    let gap = (cloth.pos[i as usize] - at(&cloth.pos)).dot(n);
     if gap >= th {
         return false;
     }
-    // position: C = gap - th >= 0, gradient w_k n at particle k
+    // position: C = gap - th >= 0, gradients n and -b_k n
     let lambda = (th - gap) / denom;
-    for k in 0..4 {
-        cloth.pos[c.points[k] as usize] += lambda * w[k] * inv[k] * n;
+    cloth.pos[i as usize] += lambda * wi * n;
+    for k in 0..3 {
+        cloth.pos[c.tri[k] as usize] -= lambda * b[k] * wt[k] * n;
     }
     // velocity: stop the approach, Coulomb friction on the sliding part
-    let rel = c.combine(&cloth.vel);
+    let rel = cloth.vel[i as usize] - at(&cloth.vel);
     let vn = rel.dot(n);
     if vn < 0.0 {
         let vt = rel - vn * n;
@@ -774,8 +730,9 @@ fn resolve(cloth: &mut Cloth, skip: &[bool], p: &SimParams, th: f32, c: &Contact
         };
         let dv = -vn * n - fric * vt;
         let l = 1.0 / denom;
-        for k in 0..4 {
-            cloth.vel[c.points[k] as usize] += l * w[k] * inv[k] * dv;
+        cloth.vel[i as usize] += l * wi * dv;
+        for k in 0..3 {
+            cloth.vel[c.tri[k] as usize] -= l * b[k] * wt[k] * dv;
         }
     }
     true
@@ -963,71 +920,6 @@ mod tests {
     /// thickness kept is half the mean spacing, so the pass finds no contact and moves nothing
     /// (at 5 mm every particle would be inside the thickness of triangles one ring out, and the
     /// pass would push the sheet apart against its springs).
-    /// Two triangles at right angles whose edges cross in an X, `dz` apart in z, with every
-    /// corner half a metre or more from the other triangle: only the edges are close. A third,
-    /// far away and facing the second's other way, keeps the cloth from counting as flat.
-    fn crossing_edges(dz: f32) -> Cloth {
-        let pos = vec![
-            Vec3::new(-0.5, 0.0, 0.0),
-            Vec3::new(0.5, 0.0, 0.0),
-            Vec3::new(0.0, 0.0, -1.0),
-            Vec3::new(0.0, -0.5, dz),
-            Vec3::new(0.0, 0.5, dz),
-            Vec3::new(0.0, 0.0, dz + 1.0),
-            Vec3::new(10.0, -0.5, 0.0),
-            Vec3::new(10.0, 0.5, 0.0),
-            Vec3::new(10.0, 0.0, 1.0),
-        ];
-        Cloth::from_mesh(pos, vec![[0, 1, 2], [3, 4, 5], [7, 6, 8]], 0.1)
-    }
-
-    /// Distance between the midpoints of edges 0-1 and 3-4 along z (second above first).
-    fn edge_gap(c: &Cloth) -> f32 {
-        0.5 * (c.pos[3].z + c.pos[4].z) - 0.5 * (c.pos[0].z + c.pos[1].z)
-    }
-
-    #[test]
-    fn crossing_edges_are_pushed_apart_and_one_that_passed_through_goes_back() {
-        let p = SimParams {
-            self_thickness_m: 0.004,
-            ..SimParams::default()
-        };
-        let skip = vec![false; 9];
-        // 2 mm apart: no corner is near a face, so only the edge test sees the pair
-        let mut cloth = crossing_edges(0.002);
-        let mut sc = SelfCollision::default();
-        sc.begin_frame(&cloth);
-        let momentum =
-            |c: &Cloth| -> Vec3 { c.vel.iter().zip(&c.mass).map(|(v, m)| *v * *m).sum() };
-        cloth.vel[3] = Vec3::new(0.0, 0.0, -1.0);
-        cloth.vel[4] = Vec3::new(0.0, 0.0, -1.0);
-        let m0 = momentum(&cloth);
-        let s = sc.pass(&p, &mut cloth, &skip, true);
-        assert_eq!((s.contacts, s.edge_contacts), (1, 1), "{s:?}");
-        assert!(edge_gap(&cloth) >= 0.004 - 1e-5, "{:?}", cloth.pos);
-        // the approach is stopped and momentum only exchanged
-        assert!((momentum(&cloth) - m0).length() < 1e-6);
-        let rel = 0.5 * (cloth.vel[3] + cloth.vel[4]) - 0.5 * (cloth.vel[0] + cloth.vel[1]);
-        assert!(rel.z >= -1e-6, "{rel}");
-        // passed through since the anchors (2 mm above, now 2 mm below): back above
-        let mut cloth = crossing_edges(0.002);
-        let mut sc = SelfCollision::default();
-        sc.begin_frame(&cloth);
-        for k in 3..6 {
-            cloth.pos[k].z -= 0.004;
-        }
-        let s = sc.pass(&p, &mut cloth, &skip, true);
-        assert_eq!(s.edge_contacts, 1, "{s:?}");
-        assert!(edge_gap(&cloth) >= 0.004 - 1e-5, "{:?}", cloth.pos);
-        // apart by more than the thickness: nothing to do
-        let mut cloth = crossing_edges(0.01);
-        let mut sc = SelfCollision::default();
-        sc.begin_frame(&cloth);
-        let before = cloth.pos.clone();
-        assert_eq!(sc.pass(&p, &mut cloth, &skip, true).contacts, 0);
-        assert_eq!(cloth.pos, before);
-    }
-
     #[test]
     fn a_thickness_beyond_the_spacing_is_capped_at_half_of_it() {
         let mm = 0.001;
