@@ -68,6 +68,11 @@ pub struct SelfPassStats {
 /// in a fixed order; a bucket may also hold triangles of other cells that hash to it. A lookup
 /// reads the bucket's boxes one after the other and yields only the triangles whose box holds
 /// the point, so the callers' random reads of triangle corners are for real candidates only.
+///
+/// A box that spans more than [`MAX_CELLS_PER_BOX`] cells (a torn triangle, or one whose corner
+/// flew) is not listed in cells but kept on a side list that every lookup scans, and a lookup
+/// whose own box spans more cells than a scan of every box would cost scans every box instead:
+/// memory and time stay linear in the triangle count whatever the cloth does.
 #[derive(Debug, Clone, Default)]
 pub struct TriangleGrid {
     origin: Vec3,
@@ -75,9 +80,13 @@ pub struct TriangleGrid {
     /// Bucket `b` lists `entries[start[b]..start[b + 1]]`; the bucket count is a power of two.
     start: Vec<u32>,
     entries: Vec<Entry>,
+    /// The triangles whose box spans more than [`MAX_CELLS_PER_BOX`] cells, in triangle order.
+    large: Vec<Entry>,
     /// Each triangle's box, grown, metres (copied into its listings so that a lookup streams
     /// them; kept per triangle for [`TriangleGrid::bounds`]).
     boxes: Vec<(Vec3, Vec3)>,
+    /// Each box's triangle index (the position in `ids` of a partial build is the box's).
+    tri_ids: Vec<u32>,
     /// Scratch: each listing's bucket and triangle, in triangle order.
     keys: Vec<(u32, u32)>,
 }
@@ -95,6 +104,21 @@ struct Entry {
 /// largest step, timed by a probe), 1.0 / 1.5 / 2.0 gave 7.8 / 5.5 / 4.8 ms builds and 7.8 / 7.6 / 8.1 ms
 /// queries (the mean edge alone: 21 / 12 ms).
 const CELL_PER_BOX: f32 = 1.5;
+
+/// A triangle box spanning more grid cells than this is kept on the grid's side list instead
+/// of in its cells. On the default t-shirt a box spans 8 cells or fewer (cells are 1.5 times
+/// the mean box); a spring torn to a metre at 1.5 cm cells would otherwise list one triangle
+/// in about 300,000 cells.
+pub const MAX_CELLS_PER_BOX: usize = 64;
+
+/// A box counts at most this many least cells (the build's `cell_m`) in the mean box that sizes
+/// the cells: far larger than a pass's boxes (a few thicknesses), so only torn or flung
+/// triangles are cut.
+const MEAN_BOX_CAP: f32 = 8.0;
+
+/// A lookup scans every box instead of the cells when its own box spans more than the box
+/// count over this many cells (a cell's bucket read costs about this many box tests).
+const SCAN_CELL_COST: usize = 16;
 
 const KEY_BITS: u32 = 21;
 const KEY_MAX: i64 = (1 << KEY_BITS) - 1;
@@ -137,18 +161,22 @@ impl TriangleGrid {
             let hi = a.max(bb).max(c).max(a0.max(b0).max(c0)) + grow;
             (lo, hi)
         }));
-        // cells no smaller than the mean box, so that a box is listed in a few cells
+        // cells no smaller than the mean box, so that a box is listed in a few cells (each
+        // box counted at most [`MEAN_BOX_CAP`] least cells, so a few torn ones leave it be)
         let n = self.boxes.len().max(1) as f32;
+        let cap = MEAN_BOX_CAP * cell_m;
         let mean_box = self
             .boxes
             .par_iter()
-            .map(|&(lo, hi)| (hi - lo).max_element())
+            .map(|&(lo, hi)| (hi - lo).max_element().min(cap))
             .sum::<f32>()
             / n;
         let cell_m = cell_m.max(CELL_PER_BOX * mean_box);
         if self.boxes.is_empty() {
             self.start.clear();
             self.entries.clear();
+            self.large.clear();
+            self.tri_ids.clear();
             return;
         }
         let (bmin, bmax) = self
@@ -163,17 +191,29 @@ impl TriangleGrid {
         self.cell_m = cell_m.max(extent / (KEY_MAX as f32 - 2.0)).max(1e-6);
         let (origin, cm) = (self.origin, self.cell_m);
         let cell = move |p: Vec3| cell_at(origin, cm, p);
-        // the distinct cells are far fewer than the listings (a cell lists many triangles)
-        let cells_max: usize = self
+        let spans = move |lo: Vec3, hi: Vec3| cells_spanned(cell(lo), cell(hi));
+        self.tri_ids.clear();
+        self.tri_ids.extend((0..count).map(tri_of));
+        // the distinct cells are far fewer than the listings (a cell lists many triangles);
+        // and whether any box is large
+        let (cells_max, large) = self
             .boxes
             .par_iter()
-            .map(|&(lo, hi)| {
-                let (l, h) = (cell(lo), cell(hi));
-                (0..3)
-                    .map(|k| (h[k] - l[k] + 1) as usize)
-                    .product::<usize>()
+            .map(|&(lo, hi)| match spans(lo, hi) {
+                c if c > MAX_CELLS_PER_BOX => (0, 1),
+                c => (c, 0),
             })
-            .sum();
+            .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+        self.large.clear();
+        if large > 0 {
+            self.large.extend(
+                self.boxes
+                    .iter()
+                    .zip(&self.tri_ids)
+                    .filter(|(&(lo, hi), _)| spans(lo, hi) > MAX_CELLS_PER_BOX)
+                    .map(|(&(lo, hi), &tri)| Entry { lo, hi, tri }),
+            );
+        }
         let buckets = (cells_max / 2).next_power_of_two().clamp(1 << 10, 1 << 24);
         let mask = buckets - 1;
         // every listing's bucket, in triangle order
@@ -182,6 +222,7 @@ impl TriangleGrid {
             self.boxes
                 .par_iter()
                 .enumerate()
+                .filter(|(_, &(lo, hi))| large == 0 || spans(lo, hi) <= MAX_CELLS_PER_BOX)
                 .flat_map_iter(|(t, &(lo, hi))| {
                     let (l, h) = (cell(lo), cell(hi));
                     (l[0]..=h[0]).flat_map(move |x| {
@@ -212,7 +253,7 @@ impl TriangleGrid {
             self.entries[*s as usize] = Entry {
                 lo,
                 hi,
-                tri: tri_of(t as usize),
+                tri: self.tri_ids[t as usize],
             };
         }
     }
@@ -229,9 +270,19 @@ impl TriangleGrid {
 
     /// Calls `f` once for every triangle whose grown box overlaps the box `lo..=hi` (metres),
     /// in a fixed order: cell by cell over the query box, each pair in the one cell that holds
-    /// the low corner of the two boxes' overlap.
+    /// the low corner of the two boxes' overlap, then the side list of large boxes; or, for a
+    /// query box spanning too many cells, every box in triangle order.
     pub fn for_each_overlap(&self, lo: Vec3, hi: Vec3, mut f: impl FnMut(u32)) {
+        let overlaps = |blo: Vec3, bhi: Vec3| lo.cmple(bhi).all() && blo.cmple(hi).all();
         let (cl, ch) = (self.cell(lo), self.cell(hi));
+        if cells_spanned(cl, ch) > self.boxes.len() / SCAN_CELL_COST {
+            for (&(blo, bhi), &tri) in self.boxes.iter().zip(&self.tri_ids) {
+                if overlaps(blo, bhi) {
+                    f(tri);
+                }
+            }
+            return;
+        }
         for x in cl[0]..=ch[0] {
             for y in cl[1]..=ch[1] {
                 for z in cl[2]..=ch[2] {
@@ -249,6 +300,11 @@ impl TriangleGrid {
                         f(e.tri);
                     }
                 }
+            }
+        }
+        for e in &self.large {
+            if overlaps(e.lo, e.hi) {
+                f(e.tri);
             }
         }
     }
@@ -270,6 +326,13 @@ fn cell_at(origin: Vec3, cell_m: f32, p: Vec3) -> [i64; 3] {
     // truncation is the floor here: negative values clamp to 0 either way (and it compiles
     // to a conversion, where `floor` is a libm call on the baseline x86-64 target)
     [q.x, q.y, q.z].map(|v| (v as i64).clamp(0, KEY_MAX))
+}
+
+/// How many cells the cell box `l..=h` holds (saturating).
+fn cells_spanned(l: [i64; 3], h: [i64; 3]) -> usize {
+    (0..3)
+        .map(|k| (h[k] - l[k] + 1).max(0) as usize)
+        .fold(1usize, usize::saturating_mul)
 }
 
 /// The bucket of a cell: a multiplicative hash of its three indices, masked.
@@ -848,13 +911,27 @@ mod tests {
                 )
             })
             .unzip();
+        // every 25th triangle large (a corner 0.6 m out): listed on the side list
+        let pos: Vec<Vec3> = pos
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                if i % 75 == 1 {
+                    *p + Vec3::splat(0.6)
+                } else {
+                    *p
+                }
+            })
+            .collect();
         let tris: Vec<[u32; 3]> = (0..n as u32)
             .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
             .collect();
         let mut grid = TriangleGrid::default();
         grid.build(&pos, &from, &tris, 0.003, 0.01);
-        for q in 0..400 {
-            let size = if q % 2 == 0 { 0.002 } else { 0.3 };
+        assert_eq!(grid.large.len(), n / 25);
+        for q in 0..600 {
+            // small (mostly one cell), a few cells, and more cells than a scan of all costs
+            let size = [0.002, 0.05, 0.3][q % 3];
             let lo = v();
             let hi = lo + size * v();
             let mut got = Vec::new();
@@ -868,6 +945,54 @@ mod tests {
             got.sort_unstable();
             assert_eq!(got, want, "query {q}: {lo} .. {hi}");
         }
+    }
+
+    /// A sheet of 20,000 small triangles with one corner thrown 100 m away (a torn spring):
+    /// the grid lists the two triangles it spans on the side list, not in the millions of cells
+    /// their boxes cross, and the exact judge still counts the sheet's pairs.
+    #[test]
+    fn a_triangle_torn_across_the_scene_costs_no_more_than_a_small_one() {
+        let g = 101u32;
+        let pos: Vec<Vec3> = (0..g * g)
+            .map(|k| Vec3::new((k % g) as f32 * 0.01, 0.0, (k / g) as f32 * 0.01))
+            .collect();
+        let tris: Vec<[u32; 3]> = (0..g - 1)
+            .flat_map(|r| (0..g - 1).map(move |c| r * g + c))
+            .flat_map(|k| [[k, k + g, k + 1], [k + 1, k + g, k + g + 1]])
+            .collect();
+        let mut cloth = Cloth::from_mesh(pos, tris, 0.1);
+        let n = cloth.triangles.len();
+        let mean = cloth.mean_stretch_rest_m().expect("the sheet has springs");
+        let far = cloth.pos.len() / 2 + 50;
+        cloth.pos[far] += Vec3::new(100.0, 50.0, 30.0);
+        let mut grid = TriangleGrid::default();
+        grid.build(&cloth.pos, &cloth.pos, &cloth.triangles, 0.003, 2.0 * mean);
+        assert!(
+            !grid.large.is_empty() && grid.large.len() <= 6,
+            "{}",
+            grid.large.len()
+        );
+        assert!(
+            grid.entries.len() <= 8 * n,
+            "{} listings for {n} triangles",
+            grid.entries.len()
+        );
+        // a query the size of the torn box scans the boxes instead of its cells
+        let (lo, hi) = grid.bounds(grid.large[0].tri);
+        let mut hits = Vec::new();
+        grid.for_each_overlap(lo, hi, |t| hits.push(t));
+        let want: Vec<u32> = (0..n as u32)
+            .filter(|&t| {
+                let (blo, bhi) = grid.bounds(t);
+                lo.cmple(bhi).all() && blo.cmple(hi).all()
+            })
+            .collect();
+        assert_eq!(hits, want);
+        // the cells keep the sheet's own size: the torn boxes do not widen them
+        assert!(grid.cell_m < 0.03, "{}", grid.cell_m);
+        // the torn triangles leave the sheet from its own corners, so they pierce none of it;
+        // the judge finishes
+        assert_eq!(self_intersections(&cloth), 0);
     }
 
     #[test]
