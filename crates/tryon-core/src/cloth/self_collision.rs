@@ -13,7 +13,13 @@
 //! applies Coulomb friction (`friction`) to the tangential one. The side a particle must stay on
 //! is the side it was on at the anchors, so a particle that crossed a triangle since then is
 //! pushed back, not through; a particle behind a face by more than the pair's motions since the
-//! anchors (plus the thickness) did not cross it and is left alone.
+//! anchors (plus the thickness) did not cross it and is left alone, and so is one that was not
+//! over the face at the anchors (it came round the triangle's edge: cloth sliding over a fold)
+//! or whose triangle turned over. Without those two checks, Projective Dynamics' steps of
+//! several millimetres read sliding layers at the armholes as crossings and pushed them through
+//! each other: on the default t-shirt, 90 frames, the strain p99 was 0.371 without
+//! self-collision and 0.743 with it at 3 mm, and crossing triangle pairs 2,028 and 7,274; with
+//! the checks, 0.368 and 2,246 (explicit Euler: 0 pairs either way).
 //!
 //! Tunnelling: the pipeline runs a pass whenever some particle has moved [`PASS_MOTION`] / 2
 //! thicknesses from its anchor (so no pair approached by more than [`PASS_MOTION`] thicknesses
@@ -700,7 +706,9 @@ struct Near<'a> {
 impl Near<'_> {
     /// The contact of particle `i` with triangle `t`, when `t` is not adjacent to it and `i`
     /// is within the thickness of it, or behind it by less than their motions since their
-    /// anchors (it may have crossed): the normal points to the side `i` was on at the anchors.
+    /// anchors (it may have crossed): the normal points to the side `i` was on at the anchors
+    /// when it crossed through the face (over it at the anchors and now, the triangle facing the
+    /// same way), else to the side it is on.
     fn contact(&self, i: u32, t: u32) -> Option<Contact> {
         let ci = self.classes[i as usize];
         let tri = self.tris[t as usize];
@@ -722,10 +730,21 @@ impl Near<'_> {
             let x0 = self.anchor[i as usize];
             let [a0, b0, c0] = tri.map(|v| self.anchor[v as usize]);
             let q0 = w[0] * a0 + w[1] * b0 + w[2] * c0;
-            if (x0 - q0).dot((b0 - a0).cross(c0 - a0)) < 0.0 {
-                -n
+            let n0 = (b0 - a0).cross(c0 - a0);
+            let was = if (x0 - q0).dot(n0) < 0.0 { -n } else { n };
+            let now = if (x - q).dot(n) < 0.0 { -n } else { n };
+            if was == now {
+                was
             } else {
-                n
+                // the sides differ: a crossing only if the particle was over the face at the
+                // anchors too, and the triangle did not turn over; else it went round an edge
+                // of it (cloth sliding over a fold), and is kept on the side it is on
+                let w0 = closest_barycentric(x0, a0, b0, c0);
+                if w0.iter().all(|&v| v > 0.0) && n0.dot(n) > 0.0 {
+                    was
+                } else {
+                    now
+                }
             }
         } else if dist > 0.0 {
             // beside an edge or a corner: away from the closest point
@@ -1178,5 +1197,33 @@ mod tests {
         assert!(sc.after_step(&p, &cloth, true));
         sc.pass(&p, &mut cloth, &skip, true);
         assert!(cloth.pos[3].z > cloth.pos[0].z, "{:?}", cloth.pos);
+    }
+
+    /// A particle that was beside triangle 0 at its anchor, 2 mm above its plane, and came
+    /// round the triangle's edge to end 2 mm under its face (it crossed the plane outside the
+    /// triangle) did not pass through it: it is kept under the face, not pushed back up
+    /// through it.
+    #[test]
+    fn a_particle_that_came_round_an_edge_stays_on_its_side() {
+        let mut cloth = two_layers(0.002);
+        cloth.triangles[0] = [0, 2, 1];
+        cloth.pos[3] = Vec3::new(-0.2, 0.3, 0.002);
+        let p = SimParams {
+            self_thickness_m: 0.004,
+            ..SimParams::default()
+        };
+        let mut sc = SelfCollision::default();
+        sc.begin_frame(&cloth);
+        // it crosses the plane z = 0 at x = -0.095, beside the face
+        cloth.pos[3] = Vec3::new(0.01, 0.3, -0.002);
+        let skip = vec![false; cloth.len()];
+        assert!(sc.after_step(&p, &cloth, true));
+        let s = sc.pass(&p, &mut cloth, &skip, true);
+        assert_eq!(s.contacts, 1, "{s:?}");
+        // the face's height under the particle (corners at x, y = 0 / 1 in the plane)
+        let (x, y) = (cloth.pos[3].x, cloth.pos[3].y);
+        let [a, b, c] = [0, 1, 2].map(|k| cloth.pos[k].z);
+        let face_z = (1.0 - x - y) * a + x * b + y * c;
+        assert!(cloth.pos[3].z < face_z - 0.004 + 1e-4, "{:?}", cloth.pos);
     }
 }
