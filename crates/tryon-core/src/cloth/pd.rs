@@ -3,8 +3,9 @@
 //! substeps a frame on the default t-shirt and XPBD 20 (issue "Drape in real time").
 //!
 //! Each frame is split into `n` steps of `h = frame_dt_s / n` (`pd_substeps`, or more while a
-//! garment is being placed, [`placing`], and where light or stiff cloth, a long frame or a small
-//! body needs them, [`stiffness_steps`]). One step:
+//! garment is being placed, [`placing`], where light or stiff cloth, a long frame or a small
+//! body needs them, [`stiffness_steps`], and where fast cloth meets the non-continuous collision,
+//! [`travel_steps`]). One step:
 //!
 //! 1. prediction: `v ← v / (1 + h·drag)`, `P' = P`, `y = P + h v + h² g·ease` (pinned: `y = P`);
 //! 2. up to `pd_iterations` local-global iterations on the implicit-Euler energy
@@ -28,7 +29,8 @@
 //!      change `Δ = x_new − x` means single precision loses digits of the change only, never of
 //!      the position;
 //!    - Chebyshev acceleration of the iterates (Wang 2015) and an early exit once the largest
-//!      change of an iteration is under [`TOLERANCE_M`];
+//!      change of an iteration is under [`tolerance_m`] (0.1 mm at the default step, less on a
+//!      shorter one);
 //! 3. `v = (x − P') / h`, `P = x`;
 //! 4. the same `collide::collide_particles` as the other integrators, continuous between `P'`
 //!    and the solved `P`, which moves colliding particles and adjusts their velocity.
@@ -50,6 +52,20 @@ use rayon::prelude::*;
 
 /// An iteration whose largest particle move is under this ends the step's solve, metres.
 pub const TOLERANCE_M: f32 = 1e-4;
+
+/// The step length [`TOLERANCE_M`] holds for, seconds (the default schedule's: two steps of a
+/// 1/60 s frame). A shorter step `h` exits at `TOLERANCE_M (h / this)²`, the same error of
+/// force (an iteration's change is a force times `h² / m`): an absolute 0.1 mm would end the
+/// iterations of the small steps that the stiffness bound asks for after the first one, whose
+/// change is already that small. Measured: the stress case `bend=100000` under PD (37 steps a
+/// frame) grew its energy by 0.191 with the absolute tolerance, 0.0000 with this one.
+pub const TOLERANCE_STEP_S: f32 = 1.0 / 120.0;
+
+/// The early exit's tolerance for a step of `h_s` seconds, metres: [`TOLERANCE_M`], scaled by
+/// `(h_s / TOLERANCE_STEP_S)²` for a shorter step.
+pub fn tolerance_m(h_s: f32) -> f32 {
+    TOLERANCE_M * (h_s / TOLERANCE_STEP_S).min(1.0).powi(2)
+}
 /// Spectral radius estimate of the local-global iteration used by the Chebyshev weights.
 /// Measured (BENCHMARKS.md, *Projective Dynamics, fourth pass*): at 0.9, two steps a frame
 /// over-relax the crumpled regions (on the trousers, mostly free particles at the crotch), about
@@ -136,6 +152,23 @@ pub fn stiffness_steps(p: &SimParams, median_mass_kg: f32, body_size_m: Option<f
     (n.ceil().min(super::step::MAX_SUBSTEPS as f64) as u32).max(1)
 }
 
+/// Steps a frame needs in the non-continuous collision mode (Vassilev's: a particle found inside
+/// goes back to where it was) so that a particle at `max_speed_m_per_s` moves at most the body
+/// offset `epsilon_m` a step: a longer step can carry it through a thin part (a finger) and the
+/// test then finds it out on the far side. The continuous mode needs no bound (its walk follows
+/// the whole step). At least 1, at most `step::MAX_SUBSTEPS`.
+pub fn travel_steps(p: &SimParams, max_speed_m_per_s: f32) -> u32 {
+    if p.collision != crate::params::CollisionMode::Discrete {
+        return 1;
+    }
+    let travel = p.epsilon_m.max(1e-4) as f64;
+    let n = p.frame_dt_s as f64 * max_speed_m_per_s as f64 / travel;
+    if !n.is_finite() {
+        return super::step::MAX_SUBSTEPS;
+    }
+    (n.ceil().min(super::step::MAX_SUBSTEPS as f64) as u32).max(1)
+}
+
 /// Constraints per parallel task of the local step.
 const CHUNK: usize = 4096;
 /// Shortest constraint length that still has a direction, metres.
@@ -171,6 +204,8 @@ pub struct PdSolver {
     /// stiffnesses.
     topology: TopologyKey,
     step: (u32, [u32; 4]),
+    /// The step it was built for, seconds.
+    h_s: f32,
     /// Scratch: each constraint's `w (p − A x)`, newtons.
     wp: Vec<Vec3>,
     /// Scratch: the right-hand side / the solved change, newtons / metres.
@@ -344,6 +379,7 @@ impl PdSolver {
             factor,
             topology: topology_key(cloth),
             step: step_key(p, h_s),
+            h_s,
             rhs: vec![Vec3::ZERO; n],
             prev_iter: vec![Vec3::ZERO; n],
             prev_prev: vec![Vec3::ZERO; n],
@@ -438,6 +474,7 @@ impl PdSolver {
             return stats;
         }
         self.prev_prev.copy_from_slice(x);
+        let tolerance = tolerance_m(self.h_s);
         let mut omega = 1.0f64;
         for k in 0..max_iterations.max(1) {
             self.local(x, p);
@@ -466,7 +503,7 @@ impl PdSolver {
             std::mem::swap(&mut self.prev_prev, &mut self.prev_iter);
             stats.iterations = k + 1;
             stats.last_change_m = change.sqrt();
-            if stats.last_change_m < TOLERANCE_M {
+            if stats.last_change_m < tolerance {
                 break;
             }
         }
@@ -638,6 +675,41 @@ mod tests {
         );
         // an unclamped seam (stiffness × gap under f_max) would have moved 40x farther
         assert!(moved < 0.1 * p.seam_stiffness_n_per_m * 0.5 * p.frame_dt_s.powi(2) / 0.001);
+    }
+
+    #[test]
+    fn the_early_exit_tightens_with_the_step_squared() {
+        assert_eq!(tolerance_m(TOLERANCE_STEP_S), TOLERANCE_M);
+        // a longer step keeps the tolerance, a step a tenth as long exits at a hundredth
+        assert_eq!(tolerance_m(4.0 * TOLERANCE_STEP_S), TOLERANCE_M);
+        let tenth = tolerance_m(0.1 * TOLERANCE_STEP_S);
+        assert!(
+            (tenth - 0.01 * TOLERANCE_M).abs() < 1e-9 * TOLERANCE_M.max(1.0),
+            "{tenth}"
+        );
+    }
+
+    #[test]
+    fn the_travel_bound_acts_in_the_non_continuous_mode_only() {
+        use crate::params::CollisionMode;
+        let p = SimParams {
+            collision: CollisionMode::Discrete,
+            ..SimParams::default()
+        };
+        // 20 m/s over a 1/60 s frame is 333 mm: 67 steps of at most ε = 5 mm
+        let n = travel_steps(&p, 20.0);
+        assert_eq!(n, (p.frame_dt_s * 20.0 / p.epsilon_m).ceil() as u32);
+        assert!(n >= 60, "{n}");
+        assert_eq!(travel_steps(&p, 0.0), 1);
+        assert_eq!(
+            travel_steps(&p, f32::INFINITY),
+            crate::cloth::step::MAX_SUBSTEPS
+        );
+        let continuous = SimParams {
+            collision: CollisionMode::Continuous,
+            ..p.clone()
+        };
+        assert_eq!(travel_steps(&continuous, 20.0), 1);
     }
 
     #[test]

@@ -199,6 +199,8 @@ pub struct Pd {
     solvers: Vec<pd::PdSolver>,
     /// The frame's steps are placement steps.
     placing: bool,
+    /// The fastest particle at the frame's start, metres per second ([`pd::travel_steps`]).
+    max_speed_m_per_s: f32,
     y: Vec<glam::Vec3>,
     x: Vec<glam::Vec3>,
 }
@@ -212,6 +214,7 @@ impl Pd {
         Pd {
             solvers: Vec::new(),
             placing: true,
+            max_speed_m_per_s: 0.0,
             y: Vec::new(),
             x: Vec::new(),
         }
@@ -232,6 +235,12 @@ impl Integrator for Pd {
     fn begin_frame(&mut self, cloth: &Cloth, _p: &SimParams, _asleep: Option<&[bool]>, t: f64) {
         // a garment starts being placed; later frames place while sewn edges are torn
         self.placing = t <= 0.0 || pd::placing(cloth, t);
+        self.max_speed_m_per_s = cloth
+            .vel
+            .iter()
+            .map(|v| v.length_squared())
+            .fold(0.0f32, f32::max)
+            .sqrt();
         let topology = pd::topology_key(cloth);
         self.solvers.retain(|s| s.fits_topology(topology));
     }
@@ -245,7 +254,8 @@ impl Integrator for Pd {
     ) -> (u32, f32) {
         let steps = pd::steps_and_iterations(p, self.placing)
             .0
-            .max(pd::stiffness_steps(p, plan.median_mass_kg, body_size_m));
+            .max(pd::stiffness_steps(p, plan.median_mass_kg, body_size_m))
+            .max(pd::travel_steps(p, self.max_speed_m_per_s));
         let n = halved(steps, halvings);
         (n, p.frame_dt_s / n as f32)
     }
