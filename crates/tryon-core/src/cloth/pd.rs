@@ -66,6 +66,7 @@ pub const TOLERANCE_STEP_S: f32 = 1.0 / 120.0;
 pub fn tolerance_m(h_s: f32) -> f32 {
     TOLERANCE_M * (h_s / TOLERANCE_STEP_S).min(1.0).powi(2)
 }
+
 /// Spectral radius estimate of the local-global iteration used by the Chebyshev weights.
 /// Measured (BENCHMARKS.md, *Projective Dynamics, fourth pass*): at 0.9, two steps a frame
 /// over-relax the crumpled regions (on the trousers, mostly free particles at the crotch), about

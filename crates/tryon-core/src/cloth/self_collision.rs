@@ -35,7 +35,8 @@
 //! itself, so the pass does no work until it folds. Panels whose boxes cannot meet never share a
 //! grid cell. Topological neighbours are excluded: a particle never collides with a triangle it
 //! is a corner of, nor with one whose corner is its seam partner (welded pairs are one
-//! particle). Edge–edge proximity is not tested.
+//! particle). Edge–edge proximity is not tested: tried twice, it added crossings in every scene
+//! measured (BENCHMARKS.md, *Self-collision: a bounded grid*).
 
 use super::Cloth;
 use crate::params::SimParams;
