@@ -93,3 +93,18 @@ fn projective_dynamics_passes_the_long_frame_and_inside_start_cases() {
         assert!(c.passed, "{}: {}", c.name, c.note);
     }
 }
+
+#[test]
+fn projective_dynamics_passes_the_stiffest_bend_and_the_discrete_fingers_impact() {
+    // the full suite's cases: the early exit at an absolute 0.1 mm ended the iterations of the
+    // stiffness bound's short steps after the first (bend=100000 grew by 0.19; the tolerance now
+    // follows the step), and in the non-continuous mode PD's 1 ms placement steps carried the
+    // 20 m/s sheet 2 cm a step through the fingers (382 against 340 allowed; the travel bound
+    // now keeps each step within ε)
+    for frag in ["bend=100000", "impact_fingers_20m_s_discrete"] {
+        let r = run_suite_sharded(false, frag, (0, 1), Integrator::Pd, |_| {});
+        assert_eq!(r.cases, 1, "{frag}");
+        let c = &r.results[0];
+        assert!(c.passed, "{}: {}", c.name, c.note);
+    }
+}
