@@ -159,8 +159,9 @@ pub struct SimParams {
     pub ground: bool,
     /// Cloth self-collision: particles keep this far from the cloth's own triangles, metres;
     /// 0 turns self-collision off (`cloth::self_collision`). Default: 0 (off: at 3 mm it costs
-    /// about a quarter of the default t-shirt's frame, against the real-time floors the explicit
-    /// drape already misses; BENCHMARKS.md, *Cloth self-collision*).
+    /// about a quarter of the default t-shirt's frame under explicit Euler and about half under
+    /// PD, and the t-shirt has no crossing pairs without it under explicit Euler; BENCHMARKS.md,
+    /// *Cloth self-collision* and *Self-collision: a bounded grid*).
     pub self_thickness_m: f32,
     /// Projective Dynamics steps per frame; only read when `integrator` is PD. More are taken
     /// while a garment is being placed and where a step would pass the stiffness bound
@@ -438,7 +439,8 @@ pub static SPECS: &[ParamSpec] = &[
         Collision,
         "Cloth self-collision: particles keep this far from the cloth's own triangles (not the \
          ones they belong to); 0 (the default) turns self-collision off. At 3 mm it costs about a \
-         quarter of the default t-shirt's frame. 3 mm suits 1 cm spacing; the thickness kept is at \
+         quarter of the default t-shirt's frame under explicit Euler and about half under PD. 3 mm \
+         suits 1 cm spacing; the thickness kept is at \
          most half the cloth's mean edge length (a larger one pushes the resting cloth apart)."
     ),
     spec!(
