@@ -23,7 +23,7 @@ pub struct StressArgs {
     shard: (usize, usize),
     /// Run every case under this integrator (explicit, xpbd or pd) instead of the default.
     #[arg(long)]
-    integrator: Option<String>,
+    integrator: Option<tryon::params::Integrator>,
 }
 
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
@@ -66,12 +66,9 @@ pub fn run(a: StressArgs) -> anyhow::Result<()> {
         "{:<4} {:<40} {:>9} {:>8} {:>8} {:>6} {:>5} {:>5} {:>7}  note",
         "", "case", "E growth", "pen mm", "v m/s", "steps", "recov", "tunnl", "wall s"
     );
-    let integrator = match &a.integrator {
-        Some(s) => s
-            .parse::<tryon::params::Integrator>()
-            .map_err(|e| anyhow::anyhow!("--integrator: {e}"))?,
-        None => tryon::params::SimParams::default().integrator,
-    };
+    let integrator = a
+        .integrator
+        .unwrap_or(tryon::params::SimParams::default().integrator);
     let r = tryon::stress::run_suite_sharded(a.quick, &a.filter, a.shard, integrator, |c| {
         eprintln!("{}", row(c))
     });
