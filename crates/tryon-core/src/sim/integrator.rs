@@ -199,7 +199,9 @@ pub struct Pd {
     solvers: Vec<pd::PdSolver>,
     /// The frame's steps are placement steps.
     placing: bool,
-    /// The fastest particle at the frame's start, metres per second ([`pd::travel_steps`]).
+    /// The fastest particle at the frame's start, metres per second, in the non-continuous
+    /// collision mode (0 in the continuous one, which needs no travel bound:
+    /// [`pd::travel_steps`]).
     max_speed_m_per_s: f32,
     y: Vec<glam::Vec3>,
     x: Vec<glam::Vec3>,
@@ -232,15 +234,14 @@ impl Integrator for Pd {
         IntegratorKind::Pd
     }
 
-    fn begin_frame(&mut self, cloth: &Cloth, _p: &SimParams, _asleep: Option<&[bool]>, t: f64) {
+    fn begin_frame(&mut self, cloth: &Cloth, p: &SimParams, _asleep: Option<&[bool]>, t: f64) {
         // a garment starts being placed; later frames place while sewn edges are torn
         self.placing = t <= 0.0 || pd::placing(cloth, t);
-        self.max_speed_m_per_s = cloth
-            .vel
-            .iter()
-            .map(|v| v.length_squared())
-            .fold(0.0f32, f32::max)
-            .sqrt();
+        self.max_speed_m_per_s = if p.collision == crate::params::CollisionMode::Discrete {
+            cloth.max_speed()
+        } else {
+            0.0
+        };
         let topology = pd::topology_key(cloth);
         self.solvers.retain(|s| s.fits_topology(topology));
     }
