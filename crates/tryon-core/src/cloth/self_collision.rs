@@ -956,33 +956,40 @@ mod tests {
             let hi = lo + size * v();
             let mut got = Vec::new();
             grid.for_each_overlap(lo, hi, |t| got.push(t));
-            let want: Vec<u32> = (0..n as u32)
-                .filter(|&t| {
-                    let (blo, bhi) = grid.bounds(t);
-                    lo.cmple(bhi).all() && blo.cmple(hi).all()
-                })
-                .collect();
             got.sort_unstable();
+            let want = overlapping_boxes(&grid, n, lo, hi);
             assert_eq!(got, want, "query {q}: {lo} .. {hi}");
         }
     }
 
+    /// The first `n` triangles of `grid` whose box overlaps `lo..=hi`, tested one by one, in
+    /// triangle order: what a lookup must yield.
+    fn overlapping_boxes(grid: &TriangleGrid, n: usize, lo: Vec3, hi: Vec3) -> Vec<u32> {
+        (0..n as u32)
+            .filter(|&t| {
+                let (blo, bhi) = grid.bounds(t);
+                lo.cmple(bhi).all() && blo.cmple(hi).all()
+            })
+            .collect()
+    }
+
     /// A sheet of 20,000 small triangles with one corner thrown 100 m away (a torn spring):
-    /// the grid lists the two triangles it spans on the side list, not in the millions of cells
-    /// their boxes cross, and the exact judge still counts the sheet's pairs.
+    /// the grid lists the triangles around that corner on the side list, not in the billions of
+    /// cells their boxes cross, and the exact judge still finishes (the torn triangles leave the
+    /// sheet from its own corners and pierce none of it).
     #[test]
     fn a_triangle_torn_across_the_scene_costs_no_more_than_a_small_one() {
-        let g = 101u32;
-        let pos: Vec<Vec3> = (0..g * g)
-            .map(|k| Vec3::new((k % g) as f32 * 0.01, 0.0, (k / g) as f32 * 0.01))
-            .collect();
-        let tris: Vec<[u32; 3]> = (0..g - 1)
-            .flat_map(|r| (0..g - 1).map(move |c| r * g + c))
-            .flat_map(|k| [[k, k + g, k + 1], [k + 1, k + g, k + g + 1]])
-            .collect();
-        let mut cloth = Cloth::from_mesh(pos, tris, 0.1);
+        // 101 × 101 particles over a 1 m box: 1.5 m of side, 1.5 cm apart
+        let body = crate::mesh::Aabb {
+            min: Vec3::ZERO,
+            max: Vec3::ONE,
+        };
+        let mut cloth = crate::cloth::sheet::sheet_cloth(&body, 101 * 101, &SimParams::default());
         let n = cloth.triangles.len();
+        assert_eq!(n, 20_000);
         let mean = cloth.mean_stretch_rest_m().expect("the sheet has springs");
+        let mut whole = TriangleGrid::default();
+        whole.build(&cloth.pos, &cloth.pos, &cloth.triangles, 0.003, 2.0 * mean);
         let far = cloth.pos.len() / 2 + 50;
         cloth.pos[far] += Vec3::new(100.0, 50.0, 30.0);
         let mut grid = TriangleGrid::default();
@@ -1001,15 +1008,14 @@ mod tests {
         let (lo, hi) = grid.bounds(grid.large[0].tri);
         let mut hits = Vec::new();
         grid.for_each_overlap(lo, hi, |t| hits.push(t));
-        let want: Vec<u32> = (0..n as u32)
-            .filter(|&t| {
-                let (blo, bhi) = grid.bounds(t);
-                lo.cmple(bhi).all() && blo.cmple(hi).all()
-            })
-            .collect();
-        assert_eq!(hits, want);
+        assert_eq!(hits, overlapping_boxes(&grid, n, lo, hi));
         // the cells keep the sheet's own size: the torn boxes do not widen them
-        assert!(grid.cell_m < 0.03, "{}", grid.cell_m);
+        assert!(
+            grid.cell_m < 1.1 * whole.cell_m,
+            "{} against {} untorn",
+            grid.cell_m,
+            whole.cell_m
+        );
         // the torn triangles leave the sheet from its own corners, so they pierce none of it;
         // the judge finishes
         assert_eq!(self_intersections(&cloth), 0);
