@@ -79,6 +79,16 @@ fn discrete_mode_tunnels_through_the_thin_plate_where_continuous_does_not() {
     assert_eq!(by("continuous"), 0);
 }
 
+/// Runs the one case whose name contains `frag` (the quick or full suite's) under Projective
+/// Dynamics and asserts it passes.
+fn assert_passes_under_pd(quick: bool, frag: &str) {
+    let r = run_suite_sharded(quick, frag, (0, 1), Integrator::Pd, |_| {});
+    assert_eq!(r.cases, 1, "{frag}");
+    assert_eq!(r.integrator, Integrator::Pd);
+    let c = &r.results[0];
+    assert!(c.passed, "{}: {}", c.name, c.note);
+}
+
 #[test]
 fn projective_dynamics_passes_the_long_frame_and_inside_start_cases() {
     // under PD a 0.1 s frame at two steps stored 0.63 m g r of elastic energy in springs its
@@ -86,11 +96,7 @@ fn projective_dynamics_passes_the_long_frame_and_inside_start_cases() {
     // starts inside is judged from 10 frames after PD's placement phase (its switch to large
     // steps moves the energy held in the springs the sphere keeps torn)
     for frag in ["frame_dt_s=0.1", "starts_inside"] {
-        let r = run_suite_sharded(true, frag, (0, 1), Integrator::Pd, |_| {});
-        assert_eq!(r.cases, 1, "{frag}");
-        assert_eq!(r.integrator, Integrator::Pd);
-        let c = &r.results[0];
-        assert!(c.passed, "{}: {}", c.name, c.note);
+        assert_passes_under_pd(true, frag);
     }
 }
 
@@ -102,9 +108,6 @@ fn projective_dynamics_passes_the_stiffest_bend_and_the_discrete_fingers_impact(
     // 20 m/s sheet 2 cm a step through the fingers (382 against 340 allowed; the travel bound
     // now keeps each step within ε)
     for frag in ["bend=100000", "impact_fingers_20m_s_discrete"] {
-        let r = run_suite_sharded(false, frag, (0, 1), Integrator::Pd, |_| {});
-        assert_eq!(r.cases, 1, "{frag}");
-        let c = &r.results[0];
-        assert!(c.passed, "{}: {}", c.name, c.note);
+        assert_passes_under_pd(false, frag);
     }
 }

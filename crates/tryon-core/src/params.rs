@@ -164,9 +164,10 @@ pub struct SimParams {
     /// *Cloth self-collision* and *Self-collision: a bounded grid*).
     pub self_thickness_m: f32,
     /// Projective Dynamics steps per frame; only read when `integrator` is PD. More are taken
-    /// while a garment is being placed and where a step would pass the stiffness bound
-    /// (`cloth::pd::stiffness_steps`: light or stiff cloth, long frames, tiny bodies).
-    /// Default: 2.
+    /// while a garment is being placed, where a step would pass the stiffness bound
+    /// (`cloth::pd::stiffness_steps`: light or stiff cloth, long frames, tiny bodies) and, in
+    /// the non-continuous collision mode, where a particle would move more than ε a step
+    /// (`cloth::pd::travel_steps`). Default: 2.
     pub pd_substeps: u32,
     /// Projective Dynamics local-global iterations per step at most (fewer once the iterate
     /// stops moving); only read when `integrator` is PD. Default: 3.
@@ -439,9 +440,9 @@ pub static SPECS: &[ParamSpec] = &[
         Collision,
         "Cloth self-collision: particles keep this far from the cloth's own triangles (not the \
          ones they belong to); 0 (the default) turns self-collision off. At 3 mm it costs about a \
-         quarter of the default t-shirt's frame under explicit Euler and about half under PD. 3 mm \
-         suits 1 cm spacing; the thickness kept is at \
-         most half the cloth's mean edge length (a larger one pushes the resting cloth apart)."
+         quarter of the default t-shirt's frame under explicit Euler and about half under PD. \
+         3 mm suits 1 cm spacing; the thickness kept is at most half the cloth's mean edge \
+         length (a larger one pushes the resting cloth apart)."
     ),
     spec!(
         stretch_stiffness_n_per_m,
@@ -644,7 +645,8 @@ pub static SPECS: &[ParamSpec] = &[
         false,
         Time,
         "Projective Dynamics implicit-Euler steps per frame (PD integrator only; more while a \
-         garment is being placed, and for light or stiff cloth, long frames or tiny bodies)."
+         garment is being placed, for light or stiff cloth, long frames or tiny bodies, and for \
+         fast cloth in the non-continuous collision mode)."
     ),
     spec_u32!(
         pd_iterations,
