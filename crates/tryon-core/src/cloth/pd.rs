@@ -149,8 +149,7 @@ pub fn stiffness_steps(p: &SimParams, median_mass_kg: f32, body_size_m: Option<f
         .filter(|l| l.is_finite() && *l > 0.0)
         .map_or(1.0, |l| (l as f64 / STIFFNESS_REFERENCE_BODY_M).min(1.0));
     // k (T / n)² / m <= R  <=>  n >= T sqrt(k / (R m))
-    let n = p.frame_dt_s as f64 * (k / (MAX_STIFFNESS_RATIO * scale * m)).sqrt();
-    (n.ceil().min(super::step::MAX_SUBSTEPS as f64) as u32).max(1)
+    whole_steps(p.frame_dt_s as f64 * (k / (MAX_STIFFNESS_RATIO * scale * m)).sqrt())
 }
 
 /// Steps a frame needs in the non-continuous collision mode (Vassilev's: a particle found inside
@@ -163,11 +162,17 @@ pub fn travel_steps(p: &SimParams, max_speed_m_per_s: f32) -> u32 {
         return 1;
     }
     let travel = p.epsilon_m.max(1e-4) as f64;
-    let n = p.frame_dt_s as f64 * max_speed_m_per_s as f64 / travel;
-    if !n.is_finite() {
-        return super::step::MAX_SUBSTEPS;
+    whole_steps(p.frame_dt_s as f64 * max_speed_m_per_s as f64 / travel)
+}
+
+/// `n` steps rounded up, at least 1 and at most `step::MAX_SUBSTEPS` (also for an infinite or
+/// NaN `n`: NaN reads as the most).
+fn whole_steps(n: f64) -> u32 {
+    let most = super::step::MAX_SUBSTEPS;
+    if n.is_nan() {
+        return most;
     }
-    (n.ceil().min(super::step::MAX_SUBSTEPS as f64) as u32).max(1)
+    (n.ceil().min(most as f64) as u32).max(1)
 }
 
 /// Constraints per parallel task of the local step.
@@ -204,9 +209,8 @@ pub struct PdSolver {
     /// What the factor was built for: topology fingerprint and pins, then step and
     /// stiffnesses.
     topology: TopologyKey,
+    /// The step's length (its bits, seconds) and the stiffnesses.
     step: (u32, [u32; 4]),
-    /// The step it was built for, seconds.
-    h_s: f32,
     /// Scratch: each constraint's `w (p − A x)`, newtons.
     wp: Vec<Vec3>,
     /// Scratch: the right-hand side / the solved change, newtons / metres.
@@ -380,7 +384,6 @@ impl PdSolver {
             factor,
             topology: topology_key(cloth),
             step: step_key(p, h_s),
-            h_s,
             rhs: vec![Vec3::ZERO; n],
             prev_iter: vec![Vec3::ZERO; n],
             prev_prev: vec![Vec3::ZERO; n],
@@ -475,7 +478,7 @@ impl PdSolver {
             return stats;
         }
         self.prev_prev.copy_from_slice(x);
-        let tolerance = tolerance_m(self.h_s);
+        let tolerance = tolerance_m(f32::from_bits(self.step.0));
         let mut omega = 1.0f64;
         for k in 0..max_iterations.max(1) {
             self.local(x, p);
