@@ -89,11 +89,10 @@ pub struct TriangleGrid {
     entries: Vec<Entry>,
     /// The triangles whose box spans more than [`MAX_CELLS_PER_BOX`] cells, in triangle order.
     large: Vec<Entry>,
-    /// Each triangle's box, grown, metres (copied into its listings so that a lookup streams
-    /// them; kept per triangle for [`TriangleGrid::bounds`]).
-    boxes: Vec<(Vec3, Vec3)>,
-    /// Each box's triangle index (the position in `ids` of a partial build is the box's).
-    tri_ids: Vec<u32>,
+    /// Each triangle's box, grown, metres, with its index (copied into its listings so that a
+    /// lookup streams them; kept per triangle, at its position in a partial build's `ids`, for
+    /// [`TriangleGrid::bounds`] and the scans).
+    boxes: Vec<Entry>,
     /// Scratch: each listing's bucket and triangle, in triangle order.
     keys: Vec<(u32, u32)>,
 }
@@ -161,12 +160,15 @@ impl TriangleGrid {
         let count = ids.map_or(triangles.len(), <[u32]>::len);
         self.boxes.clear();
         self.boxes.par_extend((0..count).into_par_iter().map(|k| {
-            let tri = triangles[tri_of(k) as usize];
+            let t = tri_of(k);
+            let tri = triangles[t as usize];
             let [a, bb, c] = tri.map(|i| pos[i as usize]);
             let [a0, b0, c0] = tri.map(|i| from[i as usize]);
-            let lo = a.min(bb).min(c).min(a0.min(b0).min(c0)) - grow;
-            let hi = a.max(bb).max(c).max(a0.max(b0).max(c0)) + grow;
-            (lo, hi)
+            Entry {
+                lo: a.min(bb).min(c).min(a0.min(b0).min(c0)) - grow,
+                hi: a.max(bb).max(c).max(a0.max(b0).max(c0)) + grow,
+                tri: t,
+            }
         }));
         // cells no smaller than the mean box, so that a box is listed in a few cells (each
         // box counted at most [`MEAN_BOX_CAP`] least cells, so a few torn ones leave it be)
@@ -175,7 +177,7 @@ impl TriangleGrid {
         let mean_box = self
             .boxes
             .par_iter()
-            .map(|&(lo, hi)| (hi - lo).max_element().min(cap))
+            .map(|e| (e.hi - e.lo).max_element().min(cap))
             .sum::<f32>()
             / n;
         let cell_m = cell_m.max(CELL_PER_BOX * mean_box);
@@ -183,14 +185,13 @@ impl TriangleGrid {
             self.start.clear();
             self.entries.clear();
             self.large.clear();
-            self.tri_ids.clear();
             return;
         }
         let (bmin, bmax) = self
             .boxes
             .iter()
-            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), &(lo, hi)| {
-                (l.min(lo), h.max(hi))
+            .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(l, h), e| {
+                (l.min(e.lo), h.max(e.hi))
             });
         self.origin = bmin - Vec3::splat(cell_m);
         // keep every cell index inside the key's bits, whatever the cloth's extent
@@ -198,28 +199,21 @@ impl TriangleGrid {
         self.cell_m = cell_m.max(extent / (KEY_MAX as f32 - 2.0)).max(1e-6);
         let (origin, cm) = (self.origin, self.cell_m);
         let cell = move |p: Vec3| cell_at(origin, cm, p);
-        let spans = move |lo: Vec3, hi: Vec3| cells_spanned(cell(lo), cell(hi));
-        self.tri_ids.clear();
-        self.tri_ids.extend((0..count).map(tri_of));
+        let spans = move |e: &Entry| cells_spanned(cell(e.lo), cell(e.hi));
         // the distinct cells are far fewer than the listings (a cell lists many triangles);
         // and whether any box is large
         let (cells_max, large) = self
             .boxes
             .par_iter()
-            .map(|&(lo, hi)| match spans(lo, hi) {
+            .map(|e| match spans(e) {
                 c if c > MAX_CELLS_PER_BOX => (0, 1),
                 c => (c, 0),
             })
             .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
         self.large.clear();
         if large > 0 {
-            self.large.extend(
-                self.boxes
-                    .iter()
-                    .zip(&self.tri_ids)
-                    .filter(|(&(lo, hi), _)| spans(lo, hi) > MAX_CELLS_PER_BOX)
-                    .map(|(&(lo, hi), &tri)| Entry { lo, hi, tri }),
-            );
+            self.large
+                .extend(self.boxes.iter().filter(|e| spans(e) > MAX_CELLS_PER_BOX));
         }
         let buckets = (cells_max / 2).next_power_of_two().clamp(1 << 10, 1 << 24);
         let mask = buckets - 1;
@@ -229,9 +223,9 @@ impl TriangleGrid {
             self.boxes
                 .par_iter()
                 .enumerate()
-                .filter(|(_, &(lo, hi))| large == 0 || spans(lo, hi) <= MAX_CELLS_PER_BOX)
-                .flat_map_iter(|(t, &(lo, hi))| {
-                    let (l, h) = (cell(lo), cell(hi));
+                .filter(|(_, e)| large == 0 || spans(e) <= MAX_CELLS_PER_BOX)
+                .flat_map_iter(|(t, e)| {
+                    let (l, h) = (cell(e.lo), cell(e.hi));
                     (l[0]..=h[0]).flat_map(move |x| {
                         (l[1]..=h[1]).flat_map(move |y| {
                             (l[2]..=h[2]).map(move |z| (bucket([x, y, z], mask) as u32, t as u32))
@@ -254,14 +248,9 @@ impl TriangleGrid {
         self.entries.clear();
         self.entries.resize(self.keys.len(), Entry::default());
         for &(b, t) in self.keys.iter().rev() {
-            let (lo, hi) = self.boxes[t as usize];
             let s = &mut self.start[b as usize];
             *s -= 1;
-            self.entries[*s as usize] = Entry {
-                lo,
-                hi,
-                tri: self.tri_ids[t as usize],
-            };
+            self.entries[*s as usize] = self.boxes[t as usize];
         }
     }
 
@@ -272,7 +261,8 @@ impl TriangleGrid {
 
     /// Triangle `t`'s box as built, grown, metres.
     pub fn bounds(&self, t: u32) -> (Vec3, Vec3) {
-        self.boxes[t as usize]
+        let e = &self.boxes[t as usize];
+        (e.lo, e.hi)
     }
 
     /// Calls `f` once for every triangle whose grown box overlaps the box `lo..=hi` (metres),
@@ -283,9 +273,9 @@ impl TriangleGrid {
         let overlaps = |blo: Vec3, bhi: Vec3| lo.cmple(bhi).all() && blo.cmple(hi).all();
         let (cl, ch) = (self.cell(lo), self.cell(hi));
         if cells_spanned(cl, ch) > self.boxes.len() / SCAN_CELL_COST {
-            for (&(blo, bhi), &tri) in self.boxes.iter().zip(&self.tri_ids) {
-                if overlaps(blo, bhi) {
-                    f(tri);
+            for e in &self.boxes {
+                if overlaps(e.lo, e.hi) {
+                    f(e.tri);
                 }
             }
             return;
